@@ -197,18 +197,22 @@ def crack_element_matrices(mesh: Mesh, site: CrackSite, depth_ratio: float) -> t
     return to_global(k_local, element.rotation), to_global(m_local, element.rotation)
 
 
-def assemble(mesh: Mesh, supports: str = "bearings", crack: Crack | None = None) -> Model:
+def assemble(mesh: Mesh, supports: str = "bearings", crack: Crack | None = None,
+             site: CrackSite | None = None) -> Model:
     """Assemble M, K (and bearing dashpots) of the crankshaft model.
 
     ``supports="bearings"`` adds the main-bearing springs on u_Y, u_Z (physics.md §4.3);
     ``"free"`` leaves the crankshaft unsupported (the paper's Table 3 case, D23). With a
     ``crack``, its 3-node web element becomes the 2-node crack element (mid node dropped from
-    the dof map, §4.1) and both crack states are assembled.
+    the dof map, §4.1) and both crack states are assembled. ``site`` replaces the crack's
+    located site (the solid check moves the crack to where its solid can hold it).
     """
     if supports not in SUPPORTS:
         raise ValueError(f"supports must be one of {SUPPORTS}, got {supports!r}")
     crank = mesh.crankshaft
-    site = locate_crack(mesh, crack) if crack is not None else None
+    if site is None and crack is not None:
+        site = locate_crack(mesh, crack)
+    crack = site.crack if site is not None else None
     nodes = np.arange(1, mesh.n_nodes + 1)
     if site is not None:
         nodes = nodes[nodes != site.element.nodes[1]]

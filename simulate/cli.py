@@ -17,6 +17,11 @@ import numpy as np
 from .errors import InputError
 
 PROG = "crankcrack"
+# The names of simulate.crack.CRACK_MODELS (kept here so --help does not import scipy).
+CRACK_MODEL_NAMES = ("default", "linearized", "paper")
+CRACK_MODEL_HELP = ("crack flexibility: 'default' = exact torsion/shear tractions on the crack (issue 4, "
+                    "closest to the solid FE), 'linearized' = physics.md §3.3 mouth tractions, "
+                    "'paper' = §3.3 with the paper-literal options D6, D7, D10")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -434,14 +439,13 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
     from .solid import SolidMesh, require_tools, solid_bar_modes
     from .validation import BarCase, bar_beam_modes, compare_rows, first_of_each_kind
 
-    if case != "bar":
-        raise InputError(f"--case {case}: only 'bar' is implemented so far (the single-cylinder "
-                         "solid model is not built yet)")
     depths = sorted({0.0, *depths})
     for d in depths:
         if not 0.0 <= d <= 0.6:
             raise InputError(f"--depths: {d:g} must be in [0, 0.6] for the solid check")
     require_tools()
+    if case == "single-cylinder":
+        return _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress)
     for name, value in (("--width-mm", width_mm), ("--thickness-mm", thickness_mm), ("--length-mm", length_mm)):
         if not value > 0:
             raise InputError(f"{name} {value:g}: must be > 0")
@@ -464,6 +468,52 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
     rows = compare_rows(depths, beam, solid)
     return {"case": case, "crack_model": crack_model, "mesh_factor": mesh_factor,
             "bar_mm": [length_mm, width_mm, thickness_mm],
+            "solid_nodes": {str(d): n for d, n in nodes.items()}, "rows": rows}
+
+
+SINGLE_CYLINDER = Path(__file__).resolve().parents[1] / "data" / "crankshafts" / "single_cylinder.toml"
+SINGLE_CYLINDER_MOUTH_OFFSET_M = 0.002  # keeps the slot's mouth off the section step at r = 25.5 mm
+
+
+def _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress, n_ordered=6) -> dict:
+    """The paper's single-cylinder crankshaft, crack in web element 5 (paper §5.3, Fig. 6)."""
+    from .crack import CRACK_MODELS
+    from .crankshaft import load_crankshaft
+    from .mesh import build_mesh
+    from .solid import SolidMesh, solid_crankshaft_modes
+    from .validation import compare_rows, crankshaft_beam_modes, first_of_each_kind, single_cylinder_crack_site
+
+    beam_mesh = build_mesh(load_crankshaft(SINGLE_CYLINDER))
+    options = CRACK_MODELS[crack_model]
+    solid_mesh = SolidMesh().refined(mesh_factor)
+    beam, solid, nodes, ordered = {}, {}, {}, {}
+    for d in depths:
+        site = single_cylinder_crack_site(beam_mesh, d, options)
+        bf, bk = crankshaft_beam_modes(beam_mesh, site)
+        beam[d] = first_of_each_kind(bf, bk)
+        if progress:
+            print(f"validate-crack: solid single-cylinder crankshaft at depth {d:g} (gmsh + CalculiX)…",
+                  file=sys.stderr, flush=True)
+        cracked, intact = solid_crankshaft_modes(beam_mesh, site, d, solid_mesh,
+                                                 SINGLE_CYLINDER_MOUTH_OFFSET_M, workdir=Path(workdir))
+        solid[d] = first_of_each_kind(cracked.frequencies_hz, cracked.kinds)
+        solid[(d, "intact")] = first_of_each_kind(intact.frequencies_hz, intact.kinds)
+        nodes[d] = cracked.n_nodes
+        ordered[d] = (bf, bk, cracked, intact)
+    rows = compare_rows(depths, beam, solid)
+    b0 = ordered[0.0][0]
+    for row in rows:  # the first modes by order too: the crankshaft's modes mix kinds
+        bf, bk, cracked, intact = ordered[row["depth_ratio"]]
+        row["modes_by_order"] = [
+            {"order": i + 1, "beam_kind": bk[i], "solid_kind": cracked.kinds[i], "beam_hz": float(bf[i]),
+             "solid_hz": float(cracked.frequencies_hz[i]),
+             "error_pct": 100.0 * (bf[i] / cracked.frequencies_hz[i] - 1.0),
+             "beam_drop_pct": 100.0 * (1.0 - bf[i] / b0[i]),
+             "solid_drop_pct": 100.0 * (1.0 - cracked.frequencies_hz[i] / intact.frequencies_hz[i])}
+            for i in range(min(n_ordered, bf.size, cracked.frequencies_hz.size))]
+    return {"case": "single-cylinder", "crack_model": crack_model, "mesh_factor": mesh_factor,
+            "crack": {"element": 5, "cracked_end": "i", "mouth": "outer face", "lean": "toward the pin",
+                      "mouth_offset_mm": SINGLE_CYLINDER_MOUTH_OFFSET_M * 1e3},
             "solid_nodes": {str(d): n for d, n in nodes.items()}, "rows": rows}
 
 
@@ -535,8 +585,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="add the paper's Table 3 (current and experimental results) with errors")
     p.add_argument("--crack", metavar="ELEMENT:DEPTH",
                    help="hold a crack open in a web element, e.g. 16:0.2 (depth ratio a/h)")
-    p.add_argument("--crack-model", choices=("default", "paper", "exact-tractions"), default="default",
-                   help="crack flexibility: physics.md defaults, the paper-literal options D6, D7, D10, or exact torsion/shear tractions (issue 4, experimental)")
+    p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
+                   help=CRACK_MODEL_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_cmd_modes)
 
@@ -550,8 +600,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--count", type=_positive_int, default=4, metavar="N", help="modes per depth")
     p.add_argument("--supports", choices=("bearings", "free"), default=None,
                    help="default: bearings when the file defines any, else free")
-    p.add_argument("--crack-model", choices=("default", "paper", "exact-tractions"), default="default",
-                   help="crack flexibility: physics.md defaults, paper-literal, or exact torsion/shear tractions")
+    p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
+                   help=CRACK_MODEL_HELP)
     p.add_argument("--plot", metavar="FILE.png", help="plot frequencies against depth")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_cmd_crack_sweep)
@@ -563,8 +613,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="engine file (default: the one the crankshaft file names)")
     p.add_argument("--rpm", required=True, type=_float, help="engine speed (rev/min)")
     p.add_argument("--crack", metavar="ELEMENT:DEPTH", help="breathing crack, e.g. 16:0.2")
-    p.add_argument("--crack-model", choices=("default", "paper", "exact-tractions"), default="default",
-                   help="crack flexibility: physics.md defaults, paper-literal, or exact torsion/shear tractions")
+    p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
+                   help=CRACK_MODEL_HELP)
     p.add_argument("--harmonics", type=_harmonics, default="40",
                    help="half-orders of the load series (the paper keeps 40), or 'all' up to the band")
     p.add_argument("--peak-pressure", type=_float, metavar="MPA",
@@ -581,7 +631,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate-crack", help="crack element against 3D solid FE (gmsh + CalculiX)",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--case", choices=("bar", "single-cylinder"), default="bar",
-                   help="free–free 400×70×41 mm bar with a 45° slot, or the single-cylinder crankshaft")
+                   help="free–free bar with a 45° slot (section by --width-mm/--thickness-mm), or the "
+                        "paper's single-cylinder crankshaft with the slot in web element 5")
     p.add_argument("--depths", default="0.1:0.4:0.1", metavar="START:STOP:STEP",
                    help="relative depths a/h (0 is always added as the reference)")
     p.add_argument("--width-mm", type=_float, default=70.0, help="bar section width (along the crack front)")
@@ -589,8 +640,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--length-mm", type=_float, default=400.0, help="bar length")
     p.add_argument("--mesh-factor", type=_float, default=1.0,
                    help="divide every solid mesh size by this (convergence checks)")
-    p.add_argument("--crack-model", choices=("default", "paper", "exact-tractions"), default="default",
-                   help="beam crack flexibility: physics.md defaults, paper-literal, or exact torsion/shear tractions")
+    p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
+                   help=CRACK_MODEL_HELP)
     p.add_argument("--workdir", default="runs/validate-crack", help="CalculiX input/output files")
     p.add_argument("--plot", metavar="FILE.png", help="plot frequency drops against depth")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

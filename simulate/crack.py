@@ -40,9 +40,10 @@ class CrackModelOptions:
     angle_deg     slant angle φ of the crack plane to the cross-section (45° in the paper)
     indicator     "rotation" (paper Eq. 12: relative rotation) or "stress" (D19: normal stress at
                   the mouth, F_x/A + 6 s_f M_y/(wh²), which feels the web's axial force)
-    tractions     "linearized" (§3.3: beam stresses at the mouth, uniform over the crack depth) or
-                  "exact" (F_y, F_z, M_x from the St Venant torsion field and parabolic shear with
-                  weight-function SIFs; F_x, M_y, M_z unchanged) — see crack_flexibility_exact
+    tractions     "exact" (F_y, F_z, M_x from the St Venant torsion field and parabolic shear with
+                  weight-function SIFs; F_x, M_y, M_z unchanged — see crack_flexibility_exact; the
+                  default since the solid check, issue 4) or "linearized" (§3.3 as physics.md
+                  states it: beam stresses at the mouth, uniform over the crack depth)
     """
 
     plane: str = "strain"
@@ -51,7 +52,7 @@ class CrackModelOptions:
     c0_shear: bool = True
     angle_deg: float = 45.0
     indicator: str = "rotation"
-    tractions: str = "linearized"
+    tractions: str = "exact"
 
     def __post_init__(self):
         choices = {"plane": ("strain", "stress"), "mode3": ("exact", "paper"),
@@ -62,11 +63,18 @@ class CrackModelOptions:
                 raise ValueError(f"crack option {name} = {getattr(self, name)!r}: must be one of {allowed}")
         if not 0.0 <= self.angle_deg < 90.0:
             raise ValueError(f"crack option angle_deg = {self.angle_deg}: must be in [0, 90)")
+        if self.tractions == "exact" and self.angle_deg not in (0.0, 45.0):
+            raise ValueError(f"crack option angle_deg = {self.angle_deg}: exact tractions need the "
+                             "inclined-crack mode-III factor, tabulated for 0° and 45° only "
+                             "(use tractions='linearized' for other angles)")
 
 
-PAPER_LITERAL = CrackModelOptions(plane="strain", mode3="paper", shear_mode_i="FII", c0_shear=False)
-EXACT_TRACTIONS = CrackModelOptions(tractions="exact")
-CRACK_MODELS = {"default": CrackModelOptions(), "paper": PAPER_LITERAL, "exact-tractions": EXACT_TRACTIONS}
+# The paper's element as printed: §3.3 tractions and the paper's side of D6, D7, D10.
+PAPER_LITERAL = CrackModelOptions(plane="strain", mode3="paper", shear_mode_i="FII", c0_shear=False,
+                                  tractions="linearized")
+# physics.md §3 with its defaults D6, D7, D10 and §3.3's mouth tractions (the default before issue 4).
+LINEARIZED = CrackModelOptions(tractions="linearized")
+CRACK_MODELS = {"default": CrackModelOptions(), "linearized": LINEARIZED, "paper": PAPER_LITERAL}
 
 
 def max_depth_ratio(angle_deg: float = 45.0) -> float:
@@ -217,6 +225,24 @@ def crack_flexibility(width_m: float, thickness_m: float, depth_ratio: float, ma
 
 # ----------------------------------------------------------------------------- exact tractions
 
+# κ_III(α/h) for a 45° crack: the anti-plane strip with the real inclined crack has this many times
+# the mode-III compliance that F_III at the projected depth gives (simulate.antiplane, quadratic
+# FE, converged to 1e-5; regenerate with python benchmarks/antiplane_inclined_crack.py).
+INCLINED_MODE3_DEPTHS = np.array([0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.1314])
+INCLINED_MODE3_FACTOR = np.array([1.1446, 1.1480, 1.1506, 1.1534, 1.1560, 1.1591, 1.1629, 1.1676,
+                                  1.1734, 1.1804, 1.1888, 1.1990, 1.2115, 1.2160])
+
+
+def inclined_mode3_factor(depth_ratio: float, angle_deg: float) -> float:
+    """κ_III of the tabulated inclined-crack strip (1 for a perpendicular crack, where F_III is exact)."""
+    if angle_deg == 0.0:
+        return 1.0
+    if angle_deg != 45.0:
+        raise ValueError(f"crack option angle_deg = {angle_deg}: the inclined-crack mode-III factor "
+                         "is tabulated for 0° and 45° (use tractions='linearized' for other angles)")
+    return float(np.interp(depth_ratio, INCLINED_MODE3_DEPTHS, INCLINED_MODE3_FACTOR))
+
+
 _PRANDTL_N = np.arange(1, 400, 2.0)
 
 
@@ -248,6 +274,34 @@ def torsion_stresses(y, z, width_m: float, thickness_m: float):
     return dphi_dz, -dphi_dy
 
 
+def torsion_stresses_grid(y, z, width_m: float, thickness_m: float):
+    """:func:`torsion_stresses` on the grid y (n_y) × z (n_z), shape (n_y, n_z) each.
+
+    The Prandtl series separates, term by term, into a function of η times one of ζ, so the grid
+    costs one matrix product per component instead of n_y·n_z·N transcendental evaluations.
+    """
+    w, h = width_m, thickness_m
+    jt = st_venant_beta(max(w, h) / min(w, h)) * max(w, h) * min(w, h) ** 3
+    y, z = np.asarray(y, float), np.asarray(z, float)
+    n = _PRANDTL_N
+    sign = np.where(((n - 1) / 2) % 2 == 0, 1.0, -1.0)
+    thin_z = w >= h
+    b, c = (w, h) if thin_z else (h, w)
+    eta, zeta = (y, z) if thin_z else (z, y)
+    eta_n = eta[:, None]
+    e1 = np.exp(-n * math.pi * (b / 2 - np.abs(eta_n)) / c)
+    e2 = np.exp(-n * math.pi * (b / 2 + np.abs(eta_n)) / c)
+    den = 1 + np.exp(-n * math.pi * b / c)
+    ch, sh = (e1 + e2) / den, np.sign(eta_n) * (e1 - e2) / den
+    k = 8 * c * c / (math.pi**3 * jt) * sign / n**3 * (n * math.pi / c)
+    sin_z, cos_z = np.sin(np.outer(zeta, n) * math.pi / c), np.cos(np.outer(zeta, n) * math.pi / c)
+    d_zeta = -(k * (1 - ch)) @ sin_z.T  # ∂φ/∂ζ, (n_eta, n_zeta)
+    d_eta = -(k * sh) @ cos_z.T  # ∂φ/∂η
+    if thin_z:
+        return d_zeta, -d_eta
+    return d_eta.T, -d_zeta.T
+
+
 _TH, _TW = np.polynomial.legendre.leggauss(24)
 _TH, _TW = (_TH + 1) * math.pi / 4, _TW * math.pi / 4  # x = a sin θ removes the 1/√ singularity
 
@@ -265,9 +319,10 @@ def crack_flexibility_exact(width_m: float, thickness_m: float, depth_ratio: flo
     the slant plane as in §3.4, and K = F_M(s)·(2/π)∫₀^{π/2} p(a sin θ) dθ·√(πa): the crack-face
     kernel (2/√(πa))∫p/√(1 − x²/a²)dx of the edge crack in a half-space under anti-plane load
     (exact, by reflection in the free face) scaled by the strip's uniform-load factor F_M(s)
-    (Tada, Paris & Irwin: F_III, F₁, F_II). For mode III this is the exact strip answer to 0.5% (an
-    FE solution of the anti-plane strip, benchmarks/crack_tractions_study.py); for modes I and II
-    it is exact for uniform loads and an approximation otherwise. F_x, M_y, M_z keep §3.5's
+    (Tada, Paris & Irwin: F_III, F₁, F_II). For mode III this is the exact strip answer to 0.5% for
+    a perpendicular crack (an FE solution of the anti-plane strip, benchmarks/crack_tractions_study.py);
+    the inclined crack's own strip solution adds κ_III ≈ 1.15–1.22 (INCLINED_MODE3_FACTOR). For
+    modes I and II it is exact for uniform loads and an approximation otherwise. F_x, M_y, M_z keep §3.5's
     kernels, which the strip solutions already treat exactly. C̄ = (2/E')∫∫ Σ m_M K_M K_Mᵀ da dy
     stays a Gram matrix (PSD).
     """
@@ -281,20 +336,28 @@ def crack_flexibility_exact(width_m: float, thickness_m: float, depth_ratio: flo
     flex = np.zeros((6, 6))
     if alpha <= 0.0:
         return flex
+    # The strip's mode-III compliance for the real inclined crack (uniform-load factor, applied to
+    # every traction profile: exact for uniform loads, an approximation for the torsion profile).
+    kappa3 = inclined_mode3_factor(depth_ratio, options.angle_deg)
     yq, yw = np.polynomial.legendre.leggauss(n_width)
     yq, yw = yq * w / 2, yw * w / 2
     aq, aw = np.polynomial.legendre.leggauss(n_depth)
     aq, aw = (aq + 1) * alpha / 2, aw * alpha / 2
-    for a, wa in zip(aq, aw):
+    # Through-depth positions of every depth's kernel nodes, (n_depth, n_θ); the torsion field on
+    # all of them at once (separable series).
+    z_all = sf * (h / 2 - np.outer(aq, np.sin(_TH)) * c)
+    txy_mx, txz_mx = (t.reshape(yq.size, aq.size, _TH.size)
+                      for t in torsion_stresses_grid(yq, z_all.ravel(), w, h))
+    for i, (a, wa) in enumerate(zip(aq, aw)):
         s = a * c / h
         f1, f2, fii, fiii = (float(CORRECTIONS[k](s)) for k in ("1", "2", "II", "III"))
-        z = sf * (h / 2 - a * np.sin(_TH) * c)  # through-depth position of the kernel's nodes
+        z = z_all[i]  # through-depth position of the kernel's nodes
         yy = yq[:, None] * np.ones_like(z)[None, :]
         zz = np.ones_like(yq)[:, None] * z[None, :]
         txy, txz = np.zeros((2, 6) + yy.shape)
         txy[FY] = 1.5 / area * (1 - (2 * yy / w) ** 2)
         txz[FZ] = 1.5 / area * (1 - (2 * zz / h) ** 2)
-        txy[MX], txz[MX] = torsion_stresses(yy, zz, w, h)
+        txy[MX], txz[MX] = txy_mx[:, i], txz_mx[:, i]
         root = math.sqrt(math.pi * a)
 
         def kernel(p, f_strip):  # K/√(πa) per unit load, (6, n_width)
@@ -310,7 +373,7 @@ def crack_flexibility_exact(width_m: float, thickness_m: float, depth_ratio: flo
         k[1][FX] = -sigma * c * s_ / area * fii * root
         k[1][MY] = -6 * sigma * c * s_ * sf / (w * h * h) * fii * root
         k[1][MZ] = sigma * c * s_ * yq / iz * fii * root
-        for mode_k, weight in zip(k, (1.0, 1.0, m3)):
+        for mode_k, weight in zip(k, (1.0, 1.0, m3 * kappa3)):
             flex += 2.0 / e_prime * weight * wa * np.einsum("ky,ly,y->kl", mode_k, mode_k, yw)
     return 0.5 * (flex + flex.T)
 

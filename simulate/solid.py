@@ -93,55 +93,160 @@ def _bar_with_slot(length_m, width_m, thickness_m, depth_ratio, mesh: SolidMesh,
         else:
             occ.synchronize()
             bar_vols = [bar]
-        all_vols = bar_vols + (slot_tag or [])
-        # Mesh sizes: fine at the slot tip, moderate along the slot, coarse far away.
+        tip = None
         if slot_tag:
-            tip = (lx / 2 + alpha * math.sin(phi), -h / 2 + alpha * math.cos(phi))
-            faces = set()
-            for v in slot_tag:
-                faces.update(f for _, f in gmsh.model.getBoundary([(3, v)], oriented=False))
-            tip_faces = [f for f in faces
-                         if math.hypot(occ.getCenterOfMass(2, f)[0] - tip[0],
-                                       occ.getCenterOfMass(2, f)[2] - tip[1]) < 2 * mesh.slot_width_m]
-            field = gmsh.model.mesh.field
+            tip = (np.array([lx / 2 + alpha * math.sin(phi), 0.0, -h / 2 + alpha * math.cos(phi)]),
+                   np.array([0.0, 1.0, 0.0]))
+        return _mesh_volumes(bar_vols, slot_tag or [], tip, mesh)
+    finally:
+        gmsh.finalize()
 
-            def size_near(tag: int, faces_near, size_min: float, dist_min: float, dist_max: float,
-                          sampling: int):
-                """Mesh size size_min within dist_min of the faces, growing to the far size."""
-                field.add("Distance", tag)
-                field.setNumbers(tag, "FacesList", list(faces_near))
-                field.setNumber(tag, "Sampling", sampling)
-                field.add("Threshold", tag + 1)
-                field.setNumber(tag + 1, "InField", tag)
-                for name, value in (("SizeMin", size_min), ("SizeMax", mesh.size_m),
-                                    ("DistMin", dist_min), ("DistMax", dist_max)):
-                    field.setNumber(tag + 1, name, value)
 
-            size_near(1, tip_faces, mesh.tip_size_m, 0.5 * mesh.tip_size_m, 0.8 * mesh.size_m, 200)
-            size_near(3, sorted(faces), mesh.face_size_m, 0.1 * mesh.size_m, 1.2 * mesh.size_m, 100)
-            field.add("Min", 5)
-            field.setNumbers(5, "FieldsList", [2, 4])
-            field.setAsBackgroundMesh(5)
-            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-        gmsh.option.setNumber("Mesh.MeshSizeMax", mesh.size_m)
-        gmsh.option.setNumber("Mesh.ElementOrder", 2)
-        gmsh.option.setNumber("Mesh.HighOrderOptimize", 0)
-        gmsh.model.mesh.generate(3)
-        tags, xyz, _ = gmsh.model.mesh.getNodes()
-        index = np.zeros(int(tags.max()) + 1, int)
-        index[tags.astype(int)] = np.arange(tags.size)
-        coords = xyz.reshape(-1, 3)
-        tets, in_bar = [], []
-        for v in all_vols:
-            types, _, nodes = gmsh.model.mesh.getElements(3, v)
-            for etype, enodes in zip(types, nodes):
-                if etype != 11:  # 10-node tetrahedron
-                    continue
-                block = index[enodes.astype(int)].reshape(-1, 10)[:, GMSH_TO_C3D10]
-                tets.append(block)
-                in_bar.append(np.full(block.shape[0], v in bar_vols))
-        return coords, np.vstack(tets), np.concatenate(in_bar)
+def _mesh_volumes(body_vols, slot_vols, tip, mesh: SolidMesh):
+    """Mesh the synchronized OCC model with quadratic tetrahedra, fine at the slot.
+
+    ``tip`` = (a point on the slot's tip line, its direction), or None without a slot.
+    Returns (coords, C3D10 connectivity, mask of the tets outside the slot).
+    """
+    import gmsh
+
+    occ = gmsh.model.occ
+    if slot_vols:
+        point, direction = tip
+        faces = set()
+        for v in slot_vols:
+            faces.update(f for _, f in gmsh.model.getBoundary([(3, v)], oriented=False))
+
+        def off_tip_line(f):
+            d = np.array(occ.getCenterOfMass(2, f)) - point
+            return np.linalg.norm(d - (d @ direction) * direction)
+
+        tip_faces = [f for f in faces if off_tip_line(f) < 2 * mesh.slot_width_m]
+        field = gmsh.model.mesh.field
+
+        def size_near(tag: int, faces_near, size_min: float, dist_min: float, dist_max: float,
+                      sampling: int):
+            """Mesh size size_min within dist_min of the faces, growing to the far size."""
+            field.add("Distance", tag)
+            field.setNumbers(tag, "FacesList", list(faces_near))
+            field.setNumber(tag, "Sampling", sampling)
+            field.add("Threshold", tag + 1)
+            field.setNumber(tag + 1, "InField", tag)
+            for name, value in (("SizeMin", size_min), ("SizeMax", mesh.size_m),
+                                ("DistMin", dist_min), ("DistMax", dist_max)):
+                field.setNumber(tag + 1, name, value)
+
+        size_near(1, tip_faces, mesh.tip_size_m, 0.5 * mesh.tip_size_m, 0.8 * mesh.size_m, 200)
+        size_near(3, sorted(faces), mesh.face_size_m, 0.1 * mesh.size_m, 1.2 * mesh.size_m, 100)
+        field.add("Min", 5)
+        field.setNumbers(5, "FieldsList", [2, 4])
+        field.setAsBackgroundMesh(5)
+        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", mesh.size_m)
+    gmsh.option.setNumber("Mesh.ElementOrder", 2)
+    gmsh.option.setNumber("Mesh.HighOrderOptimize", 0)
+    gmsh.model.mesh.generate(3)
+    tags, xyz, _ = gmsh.model.mesh.getNodes()
+    index = np.zeros(int(tags.max()) + 1, int)
+    index[tags.astype(int)] = np.arange(tags.size)
+    coords = xyz.reshape(-1, 3)
+    tets, in_body = [], []
+    body = set(body_vols)
+    for v in list(body_vols) + list(slot_vols):
+        types, _, nodes = gmsh.model.mesh.getElements(3, v)
+        for etype, enodes in zip(types, nodes):
+            if etype != 11:  # 10-node tetrahedron
+                continue
+            block = index[enodes.astype(int)].reshape(-1, 10)[:, GMSH_TO_C3D10]
+            tets.append(block)
+            in_body.append(np.full(block.shape[0], v in body))
+    return coords, np.vstack(tets), np.concatenate(in_body)
+
+
+def _frame_transform(origin, e1, e2, e3) -> list[float]:
+    """gmsh's 3×4 affine matrix (row-major) taking local (x', y', z') to origin + x'e1 + y'e2 + z'e3."""
+    r = np.column_stack([e1, e2, e3])
+    return [*r[0], origin[0], *r[1], origin[1], *r[2], origin[2]]
+
+
+def _crankshaft_with_slot(beam_mesh, site, depth_ratio: float, mesh: SolidMesh,
+                          mouth_offset_m: float = 0.0, angle_deg: float = 45.0):
+    """Mesh a solid crankshaft built from the beam model's own elements, with a slot in one web.
+
+    Shafts and pins are cylinders (or boxes, for rectangular sections) between their end nodes;
+    each web element is a box along its radial line, width along e2, thickness along e3. A web
+    element that meets a journal is extended back past the axis by the journal's radius, one that
+    meets the pin forward by the pin's radius, so that both are wholly seated in the web (the
+    beam model's webs end on the axes). The slot's mouth sits on the face z' = s_f h/2 at the
+    site's cracked end, moved ``mouth_offset_m`` into the element (off a section step), and it
+    leans by the site's s_l, through the whole width.
+    """
+    import gmsh
+
+    crank = beam_mesh.crankshaft
+    xyz = beam_mesh.coordinates_m
+    gmsh.initialize(interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("crankshaft")
+        occ = gmsh.model.occ
+        parts, web_box = [], None
+        radius_at = {}  # node → radius of a round shaft or pin ending there
+        for el in beam_mesh.elements:
+            sec = crank.section(el.section)
+            if el.role != "web" and sec.shape == "circle":
+                for node in (el.nodes[0], el.nodes[2]):
+                    radius_at[node] = max(radius_at.get(node, 0.0), sec.diameter_m / 2)
+        for el in beam_mesh.elements:
+            sec = crank.section(el.section)
+            a, b = xyz[el.nodes[0] - 1], xyz[el.nodes[2] - 1]
+            e1, e2, e3 = el.rotation
+            if el.role == "web":
+                back = radius_at.get(el.nodes[0], 0.0)
+                ahead = radius_at.get(el.nodes[2], 0.0)
+                box = occ.addBox(-back, -sec.width_m / 2, -sec.thickness_m / 2,
+                                 el.length_m + back + ahead, sec.width_m, sec.thickness_m)
+                occ.affineTransform([(3, box)], _frame_transform(a, e1, e2, e3))
+                parts.append(box)
+                if el is site.element:
+                    web_box = occ.copy([(3, box)])[0][1]
+            elif sec.shape == "circle":
+                parts.append(occ.addCylinder(*a, *(b - a), sec.diameter_m / 2))
+            else:
+                box = occ.addBox(0, -sec.width_m / 2, -sec.thickness_m / 2, el.length_m, sec.width_m,
+                                 sec.thickness_m)
+                occ.affineTransform([(3, box)], _frame_transform(a, e1, e2, e3))
+                parts.append(box)
+        body, _ = occ.fuse([(3, parts[0])], [(3, p) for p in parts[1:]])
+        w, h = site.width_m, site.thickness_m
+        phi = math.radians(angle_deg)
+        alpha = depth_ratio * h
+        e1, e2, e3 = site.element.rotation
+        inward = 1.0 if site.cracked_end == "i" else -1.0
+        mouth = xyz[site.cracked_node - 1] + inward * mouth_offset_m * e1 + site.mouth_sign * h / 2 * e3
+        sl, sf = site.lean_sign, site.mouth_sign
+        depth_dir = sl * math.sin(phi) * e1 - sf * math.cos(phi) * e3  # into the web, §3.1
+        across = math.cos(phi) * e1 + sl * sf * math.sin(phi) * e3
+        if np.linalg.det(np.column_stack([across, e2, depth_dir])) < 0:
+            across = -across
+        slot_vols, tip = [], None
+        if alpha > 0:
+            t = mesh.slot_width_m
+            slot = occ.addBox(-t / 2, -w / 2, -t, t, w, alpha + t)
+            occ.affineTransform([(3, slot)], _frame_transform(mouth, across, e2, depth_dir))
+            inside, _ = occ.intersect([(3, slot)], [(3, web_box)])
+            pieces, mapping = occ.fragment(body, inside)
+            occ.synchronize()
+            slot_vols = sorted({v for _, v in mapping[1]})
+            body_vols = [v for _, v in pieces if v not in slot_vols]
+            tip = (mouth + alpha * depth_dir, e2)
+        else:
+            if web_box is not None:
+                occ.remove([(3, web_box)], recursive=True)
+            occ.synchronize()
+            body_vols = [v for _, v in body]
+        return _mesh_volumes(body_vols, slot_vols, tip, mesh)
     finally:
         gmsh.finalize()
 
@@ -225,32 +330,85 @@ def solid_bar_modes(length_m: float, width_m: float, thickness_m: float, depth_r
                mesh=[mesh.size_m, mesh.tip_size_m, mesh.face_size_m, mesh.slot_width_m], n_modes=n_modes)
     cache = workdir / (f"bar_{length_m * 1e3:g}x{width_m * 1e3:g}x{thickness_m * 1e3:g}_a{depth_ratio:.3f}"
                        f"_h{mesh.size_m * 1e3:.2f}mm.json")
+    cached = _load_cached(cache, key)
+    if cached is not None:
+        return cached
+    coords, tets, in_bar = _bar_with_slot(length_m, width_m, thickness_m, depth_ratio, mesh)
+    out = _solve_cracked_and_intact(workdir, f"bar_a{depth_ratio:.3f}", mesh, coords, tets, in_bar,
+                                    material, n_modes, length_m, threads)
+    result = (out[0], out[-1])
+    _save_cached(cache, key, result)
+    return result
+
+
+def _load_cached(cache: Path, key: dict):
     if cache.exists():  # a solve costs minutes: reuse one made with exactly these inputs
         saved = json.loads(cache.read_text())
         if saved.get("key") == key:
             return tuple(SolidModes(np.array(m["frequencies_hz"]), m["kinds"], m["n_nodes"])
                          for m in saved["modes"])
-    coords, tets, in_bar = _bar_with_slot(length_m, width_m, thickness_m, depth_ratio, mesh)
-    ends = np.flatnonzero((coords[:, 0] < 1e-9) | (coords[:, 0] > length_m - 1e-9))
-    out = []
-    variants = [("cracked", in_bar), ("intact", np.ones_like(in_bar))] if not in_bar.all() else \
-        [("intact", in_bar)]
-    for name, mask in variants:
-        stem = f"bar_a{depth_ratio:.3f}_{name}_h{mesh.size_m * 1e3:.1f}mm"
-        _write_ccx(workdir / f"{stem}.inp", coords, tets[mask], material, n_modes, ends)
-        env = dict(os.environ, OMP_NUM_THREADS=str(threads or os.cpu_count() or 1))
-        proc = subprocess.run(["ccx", "-i", stem], cwd=workdir, capture_output=True, text=True, env=env)
-        dat = workdir / f"{stem}.dat"
-        if proc.returncode != 0 or not dat.exists() or "E I G E N" not in dat.read_text():
-            tail = (proc.stdout + proc.stderr).strip().splitlines()[-3:]
-            raise RuntimeError(f"CalculiX failed on {stem}: {' | '.join(tail)}")
-        freqs, disp = _parse_dat(dat, n_modes + 6)
-        elastic = [i for i, f in enumerate(freqs) if f > 1.0]
-        kinds = [classify_end_motion(coords, disp[i], length_m) for i in elastic]
-        out.append(SolidModes(freqs[elastic], kinds, int(np.unique(tets[mask]).size)))
-    result = (out[0], out[-1])
+    return None
+
+
+def _save_cached(cache: Path, key: dict, result) -> None:
     tmp = cache.with_suffix(".tmp")
     tmp.write_text(json.dumps({"key": key, "modes": [
         {"frequencies_hz": m.frequencies_hz.tolist(), "kinds": m.kinds, "n_nodes": m.n_nodes} for m in result]}))
     os.replace(tmp, cache)
+
+
+def _solve_cracked_and_intact(workdir: Path, stem: str, mesh: SolidMesh, coords, tets, in_body,
+                              material: Material, n_modes: int, length_m: float, threads) -> list[SolidModes]:
+    """CalculiX free–free modes with the slot removed and kept (same mesh); kinds from the ends
+    x = 0 and x = length_m."""
+    ends = np.flatnonzero((coords[:, 0] < 1e-9) | (coords[:, 0] > length_m - 1e-9))
+    out = []
+    variants = [("cracked", in_body), ("intact", np.ones_like(in_body))] if not in_body.all() else \
+        [("intact", in_body)]
+    for name, mask in variants:
+        run = f"{stem}_{name}_h{mesh.size_m * 1e3:.1f}mm"
+        _write_ccx(workdir / f"{run}.inp", coords, tets[mask], material, n_modes, ends)
+        env = dict(os.environ, OMP_NUM_THREADS=str(threads or os.cpu_count() or 1))
+        proc = subprocess.run(["ccx", "-i", run], cwd=workdir, capture_output=True, text=True, env=env)
+        dat = workdir / f"{run}.dat"
+        if proc.returncode != 0 or not dat.exists() or "E I G E N" not in dat.read_text():
+            tail = (proc.stdout + proc.stderr).strip().splitlines()[-3:]
+            raise RuntimeError(f"CalculiX failed on {run}: {' | '.join(tail)}")
+        freqs, disp = _parse_dat(dat, n_modes + 6)
+        elastic = [i for i, f in enumerate(freqs) if f > 1.0]
+        kinds = [classify_end_motion(coords, disp[i], length_m) for i in elastic]
+        out.append(SolidModes(freqs[elastic], kinds, int(np.unique(tets[mask]).size)))
+    return out
+
+
+def solid_crankshaft_modes(beam_mesh, site, depth_ratio: float, mesh: SolidMesh = SolidMesh(),
+                           mouth_offset_m: float = 0.0, n_modes: int = 12,
+                           workdir: str | Path = "validate-crack", threads: int | None = None
+                           ) -> tuple[SolidModes, SolidModes]:
+    """(cracked, uncracked-on-the-same-mesh) free–free modes of the solid crankshaft that
+    :func:`_crankshaft_with_slot` builds from ``beam_mesh``, crack in ``site``'s web element."""
+    require_tools()
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    crank = beam_mesh.crankshaft
+    xyz = beam_mesh.coordinates_m
+    if abs(xyz[:, 0].min()) > 1e-12:
+        raise ValueError("the crankshaft's first node must be at x = 0")
+    length_m = float(xyz[:, 0].max())
+    material = crank.material
+    key = dict(crankshaft=crank.name, element=site.element.number, cracked_end=site.cracked_end,
+               mouth_sign=site.mouth_sign, lean_sign=site.lean_sign, mouth_offset_m=mouth_offset_m,
+               depth_ratio=depth_ratio, nodes=np.round(xyz, 9).tolist(),
+               material=[material.youngs_modulus_pa, material.poisson_ratio, material.density_kg_m3],
+               mesh=[mesh.size_m, mesh.tip_size_m, mesh.face_size_m, mesh.slot_width_m], n_modes=n_modes)
+    stem = f"crank_e{site.element.number}_a{depth_ratio:.3f}"
+    cache = workdir / f"{stem}_h{mesh.size_m * 1e3:.2f}mm.json"
+    cached = _load_cached(cache, key)
+    if cached is not None:
+        return cached
+    coords, tets, in_body = _crankshaft_with_slot(beam_mesh, site, depth_ratio, mesh, mouth_offset_m)
+    out = _solve_cracked_and_intact(workdir, stem, mesh, coords, tets, in_body, material, n_modes,
+                                    length_m, threads)
+    result = (out[0], out[-1])
+    _save_cached(cache, key, result)
     return result

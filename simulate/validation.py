@@ -95,3 +95,48 @@ def compare_rows(depths, beam: dict, solid: dict) -> list[dict]:
                           "solid_drop_pct": 100.0 * (1.0 - s / s0)})
         rows.append({"depth_ratio": d, "modes": modes})
     return rows
+
+
+def crankshaft_beam_modes(mesh, site, count: int = 12) -> tuple[np.ndarray, list[str]]:
+    """Free–free elastic frequencies and kinds of a beam crankshaft model, crack held open.
+
+    Kinds by kinetic energy, named like the solid's: bending_xy = the crank plane X–Y
+    (u_Y, θ_Z), bending_xz = X–Z (u_Z, θ_Y), axial, torsion.
+    """
+    import dataclasses
+
+    from .assembly import assemble
+
+    model = assemble(mesh, "free", site=site)
+    stiffness = model.stiffness_open if model.stiffness_open is not None else model.stiffness
+    model = dataclasses.replace(model, stiffness=stiffness)
+    k, m = model.stiffness.toarray(), model.mass.toarray()
+    lam, vec = generalized_eigen(k, m, count + 6)
+    comps = model.dofs.components()
+    freqs, kinds = [], []
+    for j in np.flatnonzero(lam > (2 * math.pi) ** 2):
+        en = kinetic_energy_fractions(vec[:, j], m @ vec[:, j], comps)
+        groups = {"axial": en["axial"], "torsion": en["torsion"], "bending_xz": en["plane_O"],
+                  "bending_xy": en["plane_I"]}
+        freqs.append(math.sqrt(lam[j]) / (2 * math.pi))
+        kinds.append(max(groups, key=groups.get))
+    return np.array(freqs), kinds
+
+
+def single_cylinder_crack_site(mesh, depth_ratio: float, options: CrackModelOptions = CrackModelOptions(),
+                               element: int = 5):
+    """Where the single-cylinder check puts its crack, in the beam and in the solid alike.
+
+    The fillet rule (the crack at the web's pin end, mouth on the pin face) cannot be built in a
+    solid: there the pin covers the face the mouth would be on. The check therefore cracks web
+    element 5 at its journal-side end i (the step to the journal-side section, r = 25.5 mm, where
+    the pin-side section starts), mouth on the outer face (away from the pin, s_f = −1 here),
+    diving toward the pin (s_l = +1) — a crack that both models can carry.
+    """
+    import dataclasses
+
+    from .assembly import Crack, locate_crack
+
+    site = locate_crack(mesh, Crack(element, depth_ratio, options))
+    return dataclasses.replace(site, cracked_node=site.element.nodes[0], cracked_end="i",
+                               mouth_sign=-site.mouth_sign, lean_sign=1)

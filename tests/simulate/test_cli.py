@@ -81,3 +81,10 @@ def test_console_script_runs_without_traceback(tmp_path):
     ok = subprocess.run([sys.executable, "-m", "simulate.cli", "modes", "--crankshaft", PAPER,
                          "--json", "--count", "3"], capture_output=True, text=True)
     assert ok.returncode == 0 and json.loads(ok.stdout)["n_dof"] == 462
+
+
+def test_cli_crack_model_names_are_the_crack_models():
+    from simulate.cli import CRACK_MODEL_NAMES
+    from simulate.crack import CRACK_MODELS
+
+    assert set(CRACK_MODEL_NAMES) == set(CRACK_MODELS)

@@ -12,6 +12,7 @@ from simulate.crack import (
     MX,
     MY,
     MZ,
+    LINEARIZED,
     PAPER_LITERAL,
     CrackModelOptions,
     correction_f1,
@@ -84,10 +85,14 @@ def test_t3_2_closed_crack_with_shear_is_the_condensed_timoshenko_element(end):
 DEPTHS = [0.0, 0.02, 0.04, 0.1, 0.2, 0.4, 0.6]
 
 
+BOTH_TRACTIONS = pytest.mark.parametrize("tractions", ["exact", "linearized"])
+
+
+@BOTH_TRACTIONS
 @pytest.mark.parametrize("end", ["i", "j"])
 @pytest.mark.parametrize("depth", DEPTHS)
-def test_t3_3_symmetric_six_rigid_modes_no_negative(depth, end):
-    k = k_ec(depth, end)
+def test_t3_3_symmetric_six_rigid_modes_no_negative(depth, end, tractions):
+    k = k_ec(depth, end, CrackModelOptions(tractions=tractions))
     scale = abs(k).max()
     assert np.allclose(k, k.T, rtol=0, atol=1e-12 * scale)
     lam = np.linalg.eigvalsh(k)
@@ -95,42 +100,46 @@ def test_t3_3_symmetric_six_rigid_modes_no_negative(depth, end):
     assert lam.min() > -1e-12 * lam.max()
 
 
-def test_t3_4_stiffness_decreases_in_loewner_order_and_flexibility_grows():
-    stiffness = [k_ec(a) for a in DEPTHS]
+@BOTH_TRACTIONS
+def test_t3_4_stiffness_decreases_in_loewner_order_and_flexibility_grows(tractions):
+    options = CrackModelOptions(tractions=tractions)
+    stiffness = [k_ec(a, options=options) for a in DEPTHS]
     for k1, k2 in zip(stiffness, stiffness[1:]):
         assert np.linalg.eigvalsh(k1 - k2).min() >= -1e-12 * abs(k1).max()
-    diag = np.array([np.diag(crack_flexibility(W, H, a, STEEL)) for a in DEPTHS])
+    diag = np.array([np.diag(crack_flexibility(W, H, a, STEEL, options=options)) for a in DEPTHS])
     assert np.all(np.diff(diag, axis=0) > 0)
 
 
 # ----------------------------------------------------------------------------- T3.5, T3.7
 
 
+@BOTH_TRACTIONS
 @pytest.mark.parametrize("depth", [0.05, 0.2, 0.4, 0.6])
-def test_t3_5_psd_and_sparsity(depth):
-    c = crack_flexibility(W, H, depth, STEEL, -1, 1)
+def test_t3_5_psd_and_sparsity(depth, tractions):
+    options = CrackModelOptions(tractions=tractions)
+    c = crack_flexibility(W, H, depth, STEEL, -1, 1, options)
     assert np.linalg.eigvalsh(c).min() >= -1e-15 * abs(c).max()
-    assert np.array_equal(np.abs(c) > 0, PATTERN)
-    flipped = crack_flexibility(W, H, depth, STEEL, -1, -1)
+    assert np.array_equal(np.abs(c) > 1e-12 * np.sqrt(np.outer(np.diag(c), np.diag(c))), PATTERN)
+    flipped = crack_flexibility(W, H, depth, STEEL, -1, -1, options)
     odd = {(FX, FZ), (FZ, MY), (MZ, MX)}
     for i in range(6):
         for j in range(6):
             sign = -1 if (i, j) in odd or (j, i) in odd else 1
-            assert flipped[i, j] == pytest.approx(sign * c[i, j], rel=1e-13, abs=1e-30)
+            assert flipped[i, j] == pytest.approx(sign * c[i, j], rel=1e-12, abs=1e-12 * math.sqrt(c[i, i] * c[j, j]))
 
 
 @pytest.mark.parametrize("mouth,lean", [(-1, 1), (1, 1), (1, -1), (-1, -1)])
 @pytest.mark.parametrize("depth", [0.02, 0.1, 0.4, 0.8])
 def test_t3_7_closed_forms_at_45_degrees_match_the_kernel_assembly(depth, mouth, lean):
-    kernel = crack_flexibility(W, H, depth, STEEL, mouth, lean)
-    closed = crack_flexibility_45(W, H, depth, STEEL, mouth, lean)
+    kernel = crack_flexibility(W, H, depth, STEEL, mouth, lean, LINEARIZED)
+    closed = crack_flexibility_45(W, H, depth, STEEL, mouth, lean, LINEARIZED)
     assert np.allclose(kernel, closed, rtol=0, atol=1e-12 * abs(kernel).max())
 
 
 def test_t3_7_closed_forms_for_a_tall_section_branch():
     # w < h selects the other torsion branch (D8).
-    kernel = crack_flexibility(0.03, 0.05, 0.3, STEEL, 1, 1)
-    closed = crack_flexibility_45(0.03, 0.05, 0.3, STEEL, 1, 1)
+    kernel = crack_flexibility(0.03, 0.05, 0.3, STEEL, 1, 1, LINEARIZED)
+    closed = crack_flexibility_45(0.03, 0.05, 0.3, STEEL, 1, 1, LINEARIZED)
     assert np.allclose(kernel, closed, rtol=0, atol=1e-12 * abs(kernel).max())
 
 
@@ -170,7 +179,7 @@ def test_t3_6_small_depth_asymptote():
 
 
 def test_t3_8_regression_of_the_paper_element():
-    diag = np.diag(crack_flexibility(W, H, 0.4, STEEL, -1, 1))
+    diag = np.diag(crack_flexibility(W, H, 0.4, STEEL, -1, 1, LINEARIZED))
     expected = [2.468e-11, 2.300e-11, 5.863e-11, 3.826e-7, 3.976e-7, 6.044e-8]
     assert np.allclose(diag, expected, rtol=1e-3)
 
@@ -179,8 +188,8 @@ def test_stiffness_ratios_at_depth_0_4_with_and_without_shear():
     # physics.md §3.7 (prototype): cracked/uncracked diagonal stiffness of (Fx, Fy, Fz, Mx, My, Mz).
     def ratios(options):  # diagonal of C_c⁻¹ = the cantilever stiffness at the cracked end
         return np.diag(np.linalg.inv(_c_total(0.4, options))) / np.diag(np.linalg.inv(_c_total(0.0, options)))
-    assert np.allclose(ratios(CrackModelOptions()), [0.775, 0.884, 0.768, 0.452, 0.516, 0.601], atol=2e-3)
-    assert np.allclose(ratios(CrackModelOptions(c0_shear=False)), [0.777, 0.159, 0.186, 0.740, 0.232, 0.230], atol=2e-3)
+    assert np.allclose(ratios(LINEARIZED), [0.775, 0.884, 0.768, 0.452, 0.516, 0.601], atol=2e-3)
+    assert np.allclose(ratios(CrackModelOptions(c0_shear=False, tractions="linearized")), [0.777, 0.159, 0.186, 0.740, 0.232, 0.230], atol=2e-3)
 
 
 def _c_total(depth, options):
@@ -190,7 +199,7 @@ def _c_total(depth, options):
 
 
 def test_paper_literal_options_change_the_flexibility():
-    default = crack_flexibility(W, H, 0.3, STEEL)
+    default = crack_flexibility(W, H, 0.3, STEEL, options=LINEARIZED)
     paper = crack_flexibility(W, H, 0.3, STEEL, options=PAPER_LITERAL)
     # m = 1 + ν instead of 1/(1 − ν): the mode-III terms shrink by (1.3)(0.7) = 0.91.
     assert paper[FY, FY] / default[FY, FY] == pytest.approx(1.3 * 0.7, rel=1e-12)
@@ -203,7 +212,7 @@ def test_paper_literal_options_change_the_flexibility():
 # ----------------------------------------------------------------------------- exact tractions (issue 4)
 
 
-from simulate.crack import EXACT_TRACTIONS, torsion_stresses  # noqa: E402
+from simulate.crack import inclined_mode3_factor, torsion_stresses, torsion_stresses_grid  # noqa: E402
 from simulate.sections import st_venant_alpha_prime  # noqa: E402
 
 
@@ -225,18 +234,50 @@ def test_torsion_field_carries_unit_torque_and_leaves_the_faces_free(w, h):
 
 @pytest.mark.parametrize("depth", [0.05, 0.2, 0.4])
 def test_exact_tractions_flexibility(depth):
-    paper = crack_flexibility(W, H, depth, STEEL)
-    exact = crack_flexibility(W, H, depth, STEEL, -1, 1, EXACT_TRACTIONS)
+    paper = crack_flexibility(W, H, depth, STEEL, -1, 1, LINEARIZED)
+    exact = crack_flexibility(W, H, depth, STEEL, -1, 1)  # the default
     assert np.allclose(exact, exact.T)
     assert np.linalg.eigvalsh(exact).min() >= -1e-12 * abs(exact).max()
     sxx = np.ix_([FX, MY, MZ], [FX, MY, MZ])
     assert np.allclose(exact[sxx], paper[sxx], rtol=1e-10)  # the σ_xx loads keep §3.5's kernels
-    # F_y: parabolic across the width instead of uniform, ∫(3/2(1 − η²))² dη/1 = 6/5 of the energy.
-    assert exact[FY, FY] / paper[FY, FY] == pytest.approx(1.2, rel=1e-2)
+    # F_y: parabolic across the width instead of uniform, ∫(3/2(1 − η²))² dη/1 = 6/5 of the energy,
+    # times the inclined crack's own mode-III factor κ_III (uniform through the depth: exact).
+    assert exact[FY, FY] / paper[FY, FY] == pytest.approx(1.2 * inclined_mode3_factor(depth, 45.0), rel=1e-2)
     # Torsion and F_z: the real stresses vanish on the cracked face, so much less compliance.
     assert exact[MX, MX] < 0.5 * paper[MX, MX] and exact[FZ, FZ] < 0.5 * paper[FZ, FZ]
 
 
 def test_exact_tractions_flexibility_grows_with_depth():
-    diag = np.array([np.diag(crack_flexibility(W, H, a, STEEL, -1, 1, EXACT_TRACTIONS)) for a in (0.05, 0.1, 0.2, 0.4)])
+    diag = np.array([np.diag(crack_flexibility(W, H, a, STEEL, -1, 1)) for a in (0.05, 0.1, 0.2, 0.4)])
     assert np.all(np.diff(diag, axis=0) > 0)
+
+
+@pytest.mark.parametrize("w,h", [(0.070, 0.041), (0.030, 0.050)])
+def test_separable_torsion_grid_equals_the_pointwise_series(w, h):
+    y, z = np.linspace(-w / 2, w / 2, 13), np.linspace(-h / 2, h / 2, 11)
+    slow = np.array(torsion_stresses(*np.meshgrid(y, z, indexing="ij"), w, h))
+    fast = np.array(torsion_stresses_grid(y, z, w, h))
+    assert np.allclose(fast, slow, rtol=0, atol=1e-12 * abs(slow).max())
+
+
+@pytest.mark.parametrize("depth", [0.1, 0.4])
+def test_exact_tractions_flexibility_converges_with_quadrature(depth):
+    from simulate.crack import crack_flexibility_exact
+
+    coarse = crack_flexibility_exact(W, H, depth, STEEL, -1, 1)
+    fine = crack_flexibility_exact(W, H, depth, STEEL, -1, 1, n_width=80, n_depth=48)
+    d = np.sqrt(np.outer(np.diag(fine), np.diag(fine)))
+    assert np.abs(coarse - fine).max() / d.max() < 2e-3
+    assert np.allclose(np.diag(coarse), np.diag(fine), rtol=2e-3)
+
+
+def test_exact_tractions_need_a_tabulated_angle():
+    with pytest.raises(ValueError, match="angle_deg"):
+        CrackModelOptions(angle_deg=30.0)
+    assert CrackModelOptions(angle_deg=30.0, tractions="linearized").angle_deg == 30.0
+
+
+def test_inclined_mode3_factor_is_one_for_a_straight_crack_and_rises_with_depth():
+    assert inclined_mode3_factor(0.4, 0.0) == 1.0
+    values = [inclined_mode3_factor(d, 45.0) for d in (0.05, 0.2, 0.6, 1.1)]
+    assert np.all(np.diff(values) > 0) and 1.1 < values[0] < values[-1] < 1.25

@@ -89,15 +89,19 @@ def test_t4_5_firing_force_on_pin_2_opens_the_crack(mesh):
     assert theta_33 - theta_31 < 0  # the paper's Eq. 12: open ⇔ Δθ ≤ 0 for element 16
 
 
-def test_t4_6_free_frequencies_fall_monotonically_with_depth(mesh):
+@pytest.mark.parametrize("tractions", ["exact", "linearized"])
+def test_t4_6_free_frequencies_fall_monotonically_with_depth(mesh, tractions):
     depths = [0.0, 0.1, 0.2, 0.3, 0.4, 0.6]
-    freqs = np.array([open_modes(mesh, "free", Crack(16, a)) for a in depths])
+    options = CrackModelOptions(tractions=tractions)
+    freqs = np.array([open_modes(mesh, "free", Crack(16, a, options)) for a in depths])
     assert np.all(np.diff(freqs, axis=0) <= 1e-9)
     assert np.all(freqs[-1] < freqs[0])
+    if tractions == "exact":
+        return  # the prototype values below were computed with physics.md §3.3's tractions
     # Prototype (c0_shear = True): mode 1 200.3 → 199.3 → 196.4, mode 4 434.2 → 432.7 → 428.5.
     assert freqs[[0, 2, 4], 0] == pytest.approx([200.3, 199.3, 196.4], abs=0.06)
     assert freqs[[0, 2, 4], 3] == pytest.approx([434.2, 432.7, 428.5], abs=0.06)
-    eb = CrackModelOptions(c0_shear=False)
+    eb = CrackModelOptions(c0_shear=False, tractions="linearized")
     mode4 = [open_modes(mesh, "free", Crack(16, a, eb))[3] for a in (0.0, 0.2, 0.4)]
     assert mode4 == pytest.approx([434.4, 432.9, 428.7], abs=0.06)
 

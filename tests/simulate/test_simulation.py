@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from simulate.assembly import Crack, rigid_body_modes
+from simulate.crack import LINEARIZED, CrackModelOptions
 from simulate.crankshaft import load_crankshaft
 from simulate.engine import load_engine
 from simulate.harmonic import linear_steady_state
@@ -32,10 +33,11 @@ def files():
 _CACHE = {}
 
 
-def simulate(files, depth, settings=SHORT):
-    key = (depth, settings)
+def simulate(files, depth, settings=SHORT, options=LINEARIZED):
+    """physics.md T7's setting; its prototype numbers were computed with §3.3's tractions."""
+    key = (depth, settings, options)
     if key not in _CACHE:
-        _CACHE[key] = run_simulation(*files, POINT, Crack(16, depth), settings)
+        _CACHE[key] = run_simulation(*files, POINT, Crack(16, depth, options), settings)
     return _CACHE[key]
 
 
@@ -90,6 +92,16 @@ def test_t7_3_crack_index_rises_with_depth(files):
         if d == 0.02:
             ratio = ratio[1:]
         assert np.all(np.abs(ratio - 1) < 0.10), (d, row)
+
+
+def test_default_element_crack_index_rises_with_depth_as_depth_squared(files):
+    # The default (exact-traction) element: same theory — C̄ ∝ depth² to leading order — but the
+    # torsion and shear kernels average a traction that falls with depth, so only ≈ 4× per doubling.
+    default = CrackModelOptions()
+    rc = np.array([[simulate(files, d, options=default).crack_index[c] for c in ROTATING_CHANNELS]
+                   for d in (0.02, 0.04, 0.2)])
+    assert np.all(np.diff(rc, axis=0) > 0)
+    assert np.allclose(rc[1] / rc[0], 4.0, rtol=0.10)
 
 
 def test_t7_3_in_band_lines_insensitive(files):
