@@ -291,10 +291,15 @@ def _cmd_crack_sweep(args) -> int:
 
 
 def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int | None = 40,
-                 cycles: int = 16, engine: str | Path | None = None, time_step_s: float = 5e-6,
+                 cycles: int = 16, engine: str | Path | None = None, time_step_s: float | None = None,
                  discard: int | None = None, peak_pressure_mpa: float | None = None,
-                 band_half_orders: int = 240, progress: bool = False):
-    """One breathing-crack simulation from files; returns (result, crankshaft, engine)."""
+                 band_half_orders: int = 240, progress: bool = False, solver: str = "fast"):
+    """One breathing-crack simulation from files; returns (result, crankshaft, engine).
+
+    ``solver="fast"`` (simulate.fast: exact propagation in a reduced basis, runs until steady;
+    ``time_step_s`` is its switch-detection grid, default 10 µs) or ``"reference"`` (HHT-α on the
+    full model, ``cycles`` cycles at ``time_step_s``, default 5 µs).
+    """
     from .crankshaft import load_crankshaft
     from .engine import load_engine
     from .loads import OperatingPoint
@@ -309,11 +314,18 @@ def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int 
         raise InputError(f"--rpm {rpm:g}: must be > 0")
     if peak_pressure_mpa is not None and not (np.isfinite(peak_pressure_mpa) and peak_pressure_mpa > 0):
         raise InputError(f"--peak-pressure {peak_pressure_mpa:g}: must be > 0 MPa")
+    if solver not in ("fast", "reference"):
+        raise InputError(f"--solver {solver}: must be 'fast' or 'reference'")
     if discard is None:
         discard = min(6, cycles - 2)
-    settings = SolverSettings(max_time_step_s=time_step_s, cycles=cycles, discard_cycles=discard)
+    settings = SolverSettings(max_time_step_s=time_step_s or 5e-6, cycles=cycles, discard_cycles=discard)
     point = OperatingPoint(float(rpm), None if peak_pressure_mpa is None else peak_pressure_mpa * 1e6,
                            harmonics, band_half_orders)
+    if solver == "fast":
+        from .fast import FastSettings, run_fast
+
+        fast = FastSettings() if time_step_s is None else FastSettings(check_step_s=time_step_s)
+        return run_fast(crank, eng, point, crack, settings, fast), crank, eng
     bar = callback = None
     if progress:
         from tqdm import tqdm
@@ -346,7 +358,9 @@ def simulate_summary(result) -> dict:
         "steady_state": result.steady,
         "switches": int(result.switch_times_s.size),
         "time_step_s": result.time_step_s,
-        "cycles_analysed": result.settings.analysed_cycles,
+        "cycles_analysed": 1 if result.solver == "fast" else result.settings.analysed_cycles,
+        "cycles_simulated": result.cycles_simulated or result.settings.cycles,
+        "solver": result.solver,
     }
 
 
@@ -383,7 +397,7 @@ def _cmd_simulate(args) -> int:
     harmonics = None if args.harmonics == "all" else int(args.harmonics)
     result, crank, eng = run_simulate(args.crankshaft, args.rpm, crack, harmonics, args.cycles,
                                       args.engine, args.time_step, args.discard,
-                                      args.peak_pressure, progress=True)
+                                      args.peak_pressure, progress=True, solver=args.solver)
     from .runfile import write_run
 
     engine_file = Path(args.engine) if args.engine else crank.engine_path
@@ -400,9 +414,14 @@ def _cmd_simulate(args) -> int:
         print(json.dumps(summary))
         return 0
     print(title)
-    print(f"{result.settings.cycles} cycles at Δt = {result.time_step_s * 1e6:.3f} µs, last "
-          f"{result.settings.analysed_cycles} analysed; {summary['switches']} crack switches; "
-          f"steady state: {'yes' if result.steady else 'NO'}")
+    if result.solver == "fast":
+        print(f"fast solver: {summary['cycles_simulated']} cycles ({result.reduced_size} Ritz vectors), "
+              f"the last analysed with exact line integrals; {summary['switches']} crack switches; "
+              f"steady state: {'yes' if result.steady else 'NO'}")
+    else:
+        print(f"{result.settings.cycles} cycles at Δt = {result.time_step_s * 1e6:.3f} µs, last "
+              f"{result.settings.analysed_cycles} analysed; {summary['switches']} crack switches; "
+              f"steady state: {'yes' if result.steady else 'NO'}")
     print(f"{'channel':<16} {'R_c':>10}  largest half-order lines (k: amplitude)")
     for c, ch in summary["channels"].items():
         lines = ", ".join(f"{t['k']}: {t['amplitude']:.3g}" for t in ch["top_lines"][:4])
@@ -619,10 +638,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="half-orders of the load series (the paper keeps 40), or 'all' up to the band")
     p.add_argument("--peak-pressure", type=_float, metavar="MPA",
                    help="peak cylinder pressure (default: the engine file's)")
-    p.add_argument("--cycles", type=_positive_int, default=16, help="engine cycles simulated")
+    p.add_argument("--solver", choices=("fast", "reference"), default="fast",
+                   help="fast: exact propagation in a reduced modal basis until steady (issue 5); "
+                        "reference: HHT-α on the full model")
+    p.add_argument("--cycles", type=_positive_int, default=16, help="engine cycles simulated (reference)")
     p.add_argument("--discard", type=int, default=None,
-                   help="initial cycles discarded (default: min(6, cycles − 2))")
-    p.add_argument("--time-step", type=_float, default=5e-6, metavar="S", help="largest time step")
+                   help="initial cycles discarded (reference; default: min(6, cycles − 2))")
+    p.add_argument("--time-step", type=_float, default=None, metavar="S",
+                   help="largest time step (reference, default 5e-6) or switch-detection grid (fast, default 1e-5)")
     p.add_argument("--out", required=True, metavar="RUN.h5", help="HDF5 file for signals and spectra")
     p.add_argument("--plot", metavar="FILE.png", help="plot the four spectra (log scale)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

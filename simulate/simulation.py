@@ -68,6 +68,9 @@ class SimulationResult:
     switch_times_s: np.ndarray
     rayleigh: tuple[float, float, float]  # α'', β'', f₁
     output_nodes: dict[str, int] = field(default_factory=dict)
+    solver: str = "reference"
+    cycles_simulated: int | None = None  # engine cycles run (the fast solver stops once steady)
+    reduced_size: int | None = None  # fast solver: Ritz vectors (modes + static corrections)
 
     @property
     def steady(self) -> bool:
@@ -92,6 +95,11 @@ class SimulationResult:
                     "rayleigh.alpha_per_s": self.rayleigh[0], "rayleigh.beta_s": self.rayleigh[1],
                     "rayleigh.first_flexible_hz": self.rayleigh[2]})
         out.update({f"output_node.{k}": v for k, v in self.output_nodes.items()})
+        out["solver"] = self.solver
+        if self.cycles_simulated is not None:
+            out["cycles_simulated"] = self.cycles_simulated
+        if self.reduced_size is not None:
+            out["reduced_size"] = self.reduced_size
         return {k: ("none" if v is None else v) for k, v in out.items()}
 
 
@@ -115,9 +123,25 @@ class PreparedRun:
     output_nodes: dict[str, int]
 
 
-def prepare(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack: Crack | None,
-            settings: SolverSettings) -> PreparedRun:
-    """Assemble both crack states, damping, loads and the initial state (D21)."""
+@dataclass(frozen=True, eq=False)
+class AssembledRun:
+    """The matrices, load and outputs of one simulation, before any solver choice."""
+
+    model: Model
+    mass: object
+    stiffness: tuple  # (K_a closed, K_b open)
+    damping: tuple  # (D_a, D_b)
+    load: HarmonicLoad
+    switch_vector: np.ndarray | None  # g (None without a crack or at depth 0)
+    rigid: np.ndarray
+    rayleigh: tuple[float, float, float]
+    output_dofs: dict[str, int]
+    output_nodes: dict[str, int]
+
+
+def assemble_run(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack: Crack | None,
+                 damping_spec: DampingSpec = DampingSpec()) -> AssembledRun:
+    """Both crack states, damping (§4.5), the engine load (§6) and the output dofs (§7)."""
     for b in crankshaft.bearings:
         if b.stiffness_n_per_m[0] != b.stiffness_n_per_m[1] or b.damping_n_s_per_m[0] != b.damping_n_s_per_m[1]:
             # In the rotating frame an anisotropic support is 2ω-periodic (physics.md §4.3);
@@ -128,23 +152,12 @@ def prepare(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack
     model = assemble(mesh, "bearings", crack)
     k_closed = model.stiffness
     k_open = model.stiffness_open if crack is not None else model.stiffness
-    alpha, beta, f1 = rayleigh_for_model(model, settings.damping)
-    dashpots = settings.damping.dashpots
+    alpha, beta, f1 = rayleigh_for_model(model, damping_spec)
+    dashpots = damping_spec.dashpots
     damping = (damping_matrix(model, k_closed, alpha, beta, dashpots),
                damping_matrix(model, k_open, alpha, beta, dashpots))
-    system = BreathingSystem(model.mass, (k_closed, k_open), damping, HHTScheme(settings.hht_alpha))
     load = engine_load(engine, model, point)
-    switch = None
-    rigid = rigid_body_modes(model)
-    if crack is not None and crack.depth_ratio > 0:
-        g = model.switch_vector()
-        # ε_g from the closed state's periodic steady state, sampled over one cycle (§5.4).
-        nz = np.flatnonzero(g)
-        steady = linear_steady_state(model.mass, k_closed, damping[0], load, rigid, select=nz)
-        times = np.linspace(0.0, point.cycle_s, 2048, endpoint=False)
-        g_max = float(np.max(np.abs(steady.displacement(times) @ g[nz])))
-        switch = SwitchRule(g, 0.0, settings.hysteresis_relative * g_max)
-    u0 = static_initial_state(k_closed, model.mass, load(0.0), rigid)
+    g = model.switch_vector() if crack is not None and crack.depth_ratio > 0 else None
     try:
         node_ta = mesh.node(engine.torsion_axial_member, engine.torsion_axial_position)
         node_b = mesh.node(engine.bending_member, engine.bending_position)
@@ -153,8 +166,27 @@ def prepare(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack
     d = model.dofs
     output_dofs = {"torsion": d.index(node_ta, RX), "axial": d.index(node_ta, UX),
                    "bending_y": d.index(node_b, UY), "bending_z": d.index(node_b, UZ)}
-    return PreparedRun(model, system, load, switch, u0, (alpha, beta, f1), output_dofs,
-                       {"torsion_axial": node_ta, "bending": node_b})
+    return AssembledRun(model, model.mass, (k_closed, k_open), damping, load, g, rigid_body_modes(model),
+                        (alpha, beta, f1), output_dofs, {"torsion_axial": node_ta, "bending": node_b})
+
+
+def prepare(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack: Crack | None,
+            settings: SolverSettings) -> PreparedRun:
+    """Assemble both crack states, damping, loads and the initial state (D21)."""
+    run = assemble_run(crankshaft, engine, point, crack, settings.damping)
+    model, (k_closed, k_open), damping, load, rigid = run.model, run.stiffness, run.damping, run.load, run.rigid
+    system = BreathingSystem(model.mass, (k_closed, k_open), damping, HHTScheme(settings.hht_alpha))
+    switch = None
+    if run.switch_vector is not None:
+        g = run.switch_vector
+        # ε_g from the closed state's periodic steady state, sampled over one cycle (§5.4).
+        nz = np.flatnonzero(g)
+        steady = linear_steady_state(model.mass, k_closed, damping[0], load, rigid, select=nz)
+        times = np.linspace(0.0, point.cycle_s, 2048, endpoint=False)
+        g_max = float(np.max(np.abs(steady.displacement(times) @ g[nz])))
+        switch = SwitchRule(g, 0.0, settings.hysteresis_relative * g_max)
+    u0 = static_initial_state(k_closed, model.mass, load(0.0), rigid)
+    return PreparedRun(model, system, load, switch, u0, run.rayleigh, run.output_dofs, run.output_nodes)
 
 
 def run_simulation(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint,

@@ -21,7 +21,7 @@ def short_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run") / "run.h5"
     plot = out.with_suffix(".png")
     argv = ["simulate", "--crankshaft", PAPER, "--rpm", "1500", "--crack", "16:0.2", "--cycles", "4",
-            "--discard", "2", "--out", str(out), "--plot", str(plot), "--json"]
+            "--discard", "2", "--solver", "reference", "--out", str(out), "--plot", str(plot), "--json"]
     return argv, out, plot
 
 
@@ -52,6 +52,21 @@ def test_simulate_json_file_and_plot(short_run, capsys):
         assert f["spectra/torsion"].dims[0][0].name.endswith("half_order")
     # No temporary file left behind.
     assert [p.name for p in out.parent.iterdir() if p.name.startswith(".")] == []
+
+
+def test_simulate_fast_solver_is_the_default(tmp_path, capsys):
+    out = tmp_path / "fast.h5"
+    argv = ["simulate", "--crankshaft", PAPER, "--rpm", "1500", "--crack", "16:0.2", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["solver"] == "fast" and summary["steady_state"] and summary["cycles_simulated"] >= 2
+    assert summary["switches"] > 0
+    with read_run(out) as f:
+        assert f.attrs["solver"] == "fast" and f.attrs["complete"]
+        # The analysed cycle's signals: a whole number of samples per cycle (80 ms at 1500 rpm).
+        n = f["signals/torsion"].shape[0]
+        assert n * f.attrs["time_step_s"] == pytest.approx(0.08)
+        assert f["spectra/half_order"][-1] == 240
 
 
 @pytest.mark.parametrize("args,words", [

@@ -1,0 +1,670 @@
+"""Fast breathing-crack solver: exact piecewise propagation in a reduced modal basis (issue 5).
+
+The reference (:mod:`simulate.transient`) integrates the full model with HHT-α. Here, per
+simulation:
+
+1. **Reduction.** Closed-state modes up to ``cutoff_hz`` plus static-correction (residual
+   flexibility) vectors for everything the truncated modes would otherwise answer quasi-statically:
+   the range of the crack's stiffness change K_b − K_a (rank ≤ 6, on the crack element's dofs),
+   the engine load's spatial patterns, its static part and the switching vector g. One
+   Rayleigh–Ritz solve makes the basis Ψ M-orthonormal; the rigid-body modes (rotation about X,
+   axial translation with bearings) are kept apart: the crack and the bearings do not see them.
+   In Ψ both crack states are exact projections, K_b = K_a + (rank ≤ 6).
+2. **Exact propagation.** Each state s is the first-order system ż = A_s z + B f(t) with
+   z = (q, q̇); with A_s = V_s Λ_s V_s⁻¹ and the load's half-order series, its periodic particular
+   solution is known in closed form (one division per mode and harmonic), and between crack
+   switches the departure from it evolves as h(t) = e^{Λ_s (t − t₀)} h(t₀): no time-step error at
+   all. Switch times are located on the exact g(t) (Newton in a bracket); at a switch the state
+   is carried over exactly, z is continuous.
+3. **Fast start.** The run starts on the closed state's periodic steady state (frequency domain),
+   then steps whole engine cycles until the steady-state check of physics.md §7 passes; the
+   cycles used are reported.
+
+Channel signals are sampled on the same uniform grid the switch detection uses (a whole number of
+samples per cycle, at most ``check_step_s`` apart), and analysed exactly as the reference's:
+:func:`simulate.spectra.order_spectrum`, crack index, fixed-frame transform.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numba import njit
+
+from .spectra import CHANNELS, PAPER_IN_BAND, crack_index, fixed_frame_bending, order_spectrum, steady_state_error
+
+# Output rows: accelerations of the torsion and axial channels, (u, v, a) of the bending node.
+OUTPUT_ROWS = ("torsion_a", "axial_a", "y_u", "y_v", "y_a", "z_u", "z_v", "z_a")
+CLOSED, OPEN = 0, 1
+STEADY_SAMPLES = 512  # samples per cycle compared by the steady-state check while settling
+
+
+@dataclass(frozen=True)
+class FastSettings:
+    """Reduction, switch-detection grid and cycle control of the fast solver.
+
+    cutoff_hz          closed-state modes kept (the rest enter through static corrections)
+    check_step_s       largest spacing of the switch-detection and sampling grid
+    max_cycles         give up (``steady`` False) after this many engine cycles
+    analysed_cycles    cycles analysed once steady (the response is then cycle-periodic)
+    steady_tolerance   physics.md §7: RMS change between the last two cycles over the RMS
+    hysteresis_relative  ε_g / max|g| of the closed-state steady state (§5.4, as the reference)
+    """
+
+    cutoff_hz: float = 20000.0
+    check_step_s: float = 1e-5
+    max_cycles: int = 40
+    analysed_cycles: int = 2
+    steady_tolerance: float = 1e-6
+    hysteresis_relative: float = 1e-6
+
+    def __post_init__(self):
+        from .errors import InputError
+
+        for name in ("cutoff_hz", "check_step_s", "steady_tolerance"):
+            value = getattr(self, name)
+            if not (value > 0 and math.isfinite(value)):
+                raise InputError(f"fast solver {name} = {value}: must be a finite number > 0")
+        if self.analysed_cycles < 1 or self.max_cycles < self.analysed_cycles + 1:
+            raise InputError(f"fast solver analysed_cycles = {self.analysed_cycles}, max_cycles = "
+                             f"{self.max_cycles}: need 1 ≤ analysed_cycles < max_cycles")
+
+
+# ----------------------------------------------------------------------------- reduction
+
+
+def _m_orthonormalize(vectors: np.ndarray, mass, against: np.ndarray, drop: float = 1e-8) -> np.ndarray:
+    """Columns of ``vectors`` made M-orthonormal to ``against`` and to each other (twice-MGS);
+    nearly dependent ones dropped."""
+    kept = []
+    basis = against
+    m_basis = mass @ basis
+    for x in vectors.T:
+        norm0 = math.sqrt(max(float(x @ (mass @ x)), 0.0))
+        if norm0 == 0.0:
+            continue
+        y = x / norm0
+        for _ in range(2):
+            y = y - basis @ (m_basis.T @ y)
+            for k in kept:
+                y = y - k * float(k @ (mass @ y))
+        norm = math.sqrt(max(float(y @ (mass @ y)), 0.0))
+        if norm > drop:
+            kept.append(y / norm)
+    return np.array(kept).T if kept else np.zeros((vectors.shape[0], 0))
+
+
+@dataclass(frozen=True, eq=False)
+class ReducedModel:
+    """Ritz basis and the reduced matrices of both crack states."""
+
+    basis: np.ndarray  # Ψ (n_dof, r), M-orthonormal, elastic
+    rigid: np.ndarray  # Φ_r (n_dof, n_rigid), M-orthonormal
+    stiffness: tuple[np.ndarray, np.ndarray]  # Ψᵀ K_s Ψ
+    damping: tuple[np.ndarray, np.ndarray]  # Ψᵀ D_s Ψ
+    rigid_damping: np.ndarray  # Φ_rᵀ D Φ_r (the same in both states)
+    n_modes: int  # closed-state modes among the r vectors (the rest are static corrections)
+
+
+def reduce_model(mass, stiffness: tuple, damping: tuple, load, switch_vector: np.ndarray | None,
+                 rigid: np.ndarray, cutoff_hz: float, dashpots=None) -> ReducedModel:
+    """Closed-state modes ≤ cutoff + static corrections (crack, load, static load, g, the dofs of
+    non-proportional ``dashpots``), Ritz-solved."""
+    m = sp.csr_matrix(mass)
+    k_a, k_b = (sp.csr_matrix(k) for k in stiffness)
+    n = m.shape[0]
+    lam, phi = sla.eigh(k_a.toarray(), m.toarray(), subset_by_value=(-np.inf, (2 * math.pi * cutoff_hz) ** 2))
+    elastic = lam > (2 * math.pi * 1.0) ** 2
+    phi = phi[:, elastic]
+    # Right-hand sides whose quasi-static answer the truncated modes must not lose.
+    delta = (k_b - k_a).tocsc()
+    cols = np.unique(delta.nonzero()[1])
+    rhs = []
+    if cols.size:
+        block = delta[:, cols].toarray()
+        u, s, _ = np.linalg.svd(block, full_matrices=False)
+        rhs.append(u[:, s > 1e-10 * s.max()] if s.size and s.max() > 0 else np.zeros((n, 0)))
+    patterns = np.zeros((n, 2 * load.coefficients.shape[1]))
+    patterns[load.dofs] = np.hstack([load.coefficients.real, load.coefficients.imag])
+    u, s, _ = np.linalg.svd(patterns[load.dofs], full_matrices=False)
+    load_dirs = np.zeros((n, int(np.sum(s > 1e-12 * s.max()))))
+    load_dirs[load.dofs] = u[:, : load_dirs.shape[1]]
+    rhs.append(load_dirs)
+    rhs.append(load.static[:, None])
+    # Non-proportional damping (the bearing dashpots) loads its dofs with D u̇: corrections there too.
+    if dashpots is not None and sp.csr_matrix(dashpots).nnz:
+        dash_cols = np.unique(sp.csr_matrix(dashpots).nonzero()[1])
+        rhs.append(np.eye(n)[:, dash_cols])
+    if switch_vector is not None:
+        rhs.append(np.asarray(switch_vector, float)[:, None])
+    rhs = np.hstack(rhs)
+    # (K_a + σM) is SPD despite the rigid modes. The right-hand sides lose their rigid-body part
+    # first (F − MΦ_rΦ_rᵀF): left in, it would come back divided by σ and drown the elastic answer.
+    rhs = rhs - m @ (rigid @ (rigid.T @ rhs))
+    sigma = (2 * math.pi * 1.0) ** 2
+    solve = spla.splu((k_a + sigma * m).tocsc())
+    static = solve.solve(rhs)
+    corrections = _m_orthonormalize(static, m, np.hstack([rigid, phi]))
+    basis0 = np.hstack([phi, corrections])
+    k_r = basis0.T @ (k_a @ basis0)
+    lam_r, q = np.linalg.eigh(0.5 * (k_r + k_r.T))
+    basis = basis0 @ q
+    d_a, d_b = (sp.csr_matrix(d) for d in damping)
+    red_k = tuple(0.5 * (x + x.T) for x in (basis.T @ (k @ basis) for k in (k_a, k_b)))
+    red_d = tuple(0.5 * (x + x.T) for x in (basis.T @ (d @ basis) for d in (d_a, d_b)))
+    coupling = rigid.T @ (d_a @ basis)
+    scale = max(float(np.abs(red_d[0]).max()), 1e-300)
+    if rigid.size and np.abs(coupling).max() > 1e-8 * scale:
+        raise ValueError("damping couples the rigid-body modes to the elastic ones; the fast solver "
+                         "assumes they are uncoupled (bearing dashpots on the shaft axis)")
+    return ReducedModel(basis, rigid, red_k, red_d, rigid.T @ (d_a @ rigid), int(phi.shape[1]))
+
+
+# ----------------------------------------------------------------------------- per-state spectra
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpace:
+    """Both states in their eigencoordinates, with their periodic particular solutions."""
+
+    lam: np.ndarray  # (2, 2r) eigenvalues
+    g_row: np.ndarray  # (2, 2r) g in eigencoordinates
+    out_rows: np.ndarray  # (2, n_out, 2r)
+    transfer: np.ndarray  # (2, 2r, 2r): eigencoordinates of s → of 1 − s
+    jump_hat: np.ndarray  # (2, 2, N+1, 2r): V_{1−s}⁻¹(z_p,s − z_p,1−s) = Σ J₊ e^{iΩt} + J₋ e^{−iΩt}
+    g_hat: np.ndarray  # (2, N+1) particular g (n = 0 static)
+    out_hat: np.ndarray  # (2, n_out, N+1) particular outputs incl. the rigid-body part
+    w_hat: np.ndarray  # (2, N+1, 2r) particular solution in eigencoordinates
+    omega_half: float  # Ω_1 = ω/2
+
+
+def _output_matrix(n_dof: int, output_dofs: dict) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """Selection rows of the output dofs and (row, derivative order) of each OUTPUT_ROWS entry."""
+    dofs = [output_dofs["torsion"], output_dofs["axial"], output_dofs["bending_y"], output_dofs["bending_z"]]
+    spec = [(0, 2), (1, 2), (2, 0), (2, 1), (2, 2), (3, 0), (3, 1), (3, 2)]
+    return np.array(dofs), spec
+
+
+def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -> StateSpace:
+    psi, r = reduced.basis, reduced.basis.shape[1]
+    n_h = load.coefficients.shape[1]
+    omega_half = 0.5 * load.omega_rad_s
+    big_omega = omega_half * np.arange(n_h + 1)
+    # Load harmonics in Ψ: column n = 0 static, n ≥ 1 complex amplitudes (F = Re Σ F̂_n e^{iΩ_n t}).
+    f_hat = np.zeros((r, n_h + 1), complex)
+    f_hat[:, 0] = psi.T @ load.static
+    f_hat[:, 1:] = psi[load.dofs].T @ load.coefficients
+    g_q = psi.T @ switch_vector if switch_vector is not None else np.zeros(r)
+    sel, spec = _output_matrix(psi.shape[0], output_dofs)
+    c_q = psi[sel]  # (4, r)
+    lam, g_row, out_rows, w_hat, z_hat, vinv_all = [], [], [], [], [], []
+    for s in (CLOSED, OPEN):
+        a = np.block([[np.zeros((r, r)), np.eye(r)], [-reduced.stiffness[s], -reduced.damping[s]]])
+        ev, vec = sla.eig(a)
+        vinv = np.linalg.inv(vec)
+        if not np.all(ev.real < 0):
+            raise ValueError("a reduced crack state is not asymptotically stable (undamped elastic mode)")
+        b = vinv[:, r:]  # input matrix in eigencoordinates
+        fw = b @ f_hat  # (2r, N+1)
+        wh = fw / (1j * big_omega[None, :] - ev[:, None])  # periodic particular solution
+        lam.append(ev)
+        vinv_all.append(vinv)
+        w_hat.append(wh.T)
+        z_hat.append(vec @ wh)  # (2r, N+1) physical reduced state harmonics
+        g_row.append(g_q @ vec[:r])
+        rows = []
+        for row, order in spec:
+            c = c_q[row]
+            if order == 0:
+                rows.append(c @ vec[:r])
+            elif order == 1:
+                rows.append(c @ vec[r:])
+            else:  # q̈ = (A z)_lower + f: homogeneous part V Λ, forced part added in out_hat
+                rows.append(c @ (vec[r:] * ev[None, :]))
+        out_rows.append(np.array(rows))
+    # Particular outputs: from the state harmonics, with acceleration (iΩ)² q̂ (exact).
+    out_hat = np.zeros((2, len(spec), n_h + 1), complex)
+    g_hat = np.zeros((2, n_h + 1), complex)
+    for s in (CLOSED, OPEN):
+        q_hat, v_hat = z_hat[s][:r], z_hat[s][r:]
+        for i, (row, order) in enumerate(spec):
+            x = c_q[row] @ (q_hat if order == 0 else v_hat)
+            if order == 2:
+                x = c_q[row] @ (1j * big_omega[None, :] * v_hat)
+            out_hat[s, i] = x
+        g_hat[s] = g_q @ q_hat
+    # Rigid-body part (the same in both states): q̈ + D_r q̇ = Φ_rᵀ F, periodic solution.
+    if reduced.rigid.size:
+        phi_r = reduced.rigid
+        fr = np.zeros((phi_r.shape[1], n_h + 1), complex)
+        fr[:, 0] = phi_r.T @ load.static
+        fr[:, 1:] = phi_r[load.dofs].T @ load.coefficients
+        qr = np.zeros_like(fr)
+        for n in range(1, n_h + 1):
+            w = big_omega[n]
+            qr[:, n] = np.linalg.solve(-w * w * np.eye(phi_r.shape[1]) + 1j * w * reduced.rigid_damping, fr[:, n])
+        cr = phi_r[sel]
+        for i, (row, order) in enumerate(spec):
+            out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
+    transfer = np.array([vinv_all[1 - s] @ np.linalg.inv(vinv_all[s]) for s in (CLOSED, OPEN)])
+    # z_p(t) is the real part of Σ ẑ_n e^{iΩ_n t}; V⁻¹ is complex, so both phasor senses are kept.
+    jump_hat = np.array([[0.5 * (vinv_all[1 - s] @ dz).T, 0.5 * (vinv_all[1 - s] @ dz.conj()).T]
+                         for s in (CLOSED, OPEN) for dz in [z_hat[s] - z_hat[1 - s]]])
+    return StateSpace(np.array(lam), np.array(g_row), np.array(out_rows), transfer, jump_hat, g_hat,
+                      out_hat, np.array(w_hat), omega_half)
+
+
+def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:
+    """Re Σ_n hat[..., n] e^{2πi n j/k} at j = 0..k−1 (a periodic particular solution sampled)."""
+    n_h = hat.shape[-1] - 1
+    if n_h >= k // 2:
+        raise ValueError("grid too coarse for the load's harmonics")
+    full = np.zeros(hat.shape[:-1] + (k,), complex)
+    full[..., : n_h + 1] = hat
+    return (np.fft.ifft(full, axis=-1) * k).real
+
+
+# ----------------------------------------------------------------------------- compiled cycle
+
+
+@njit(cache=True)
+def _series(coef, omega_half, t):
+    """Σ_n coef[n] e^{iΩ_n t} (complex), n = 0..N, by phasor recurrence; and its t-derivative."""
+    z = complex(math.cos(omega_half * t), math.sin(omega_half * t))
+    p = complex(1.0, 0.0)
+    s = complex(0.0, 0.0)
+    d = complex(0.0, 0.0)
+    for n in range(coef.size):
+        s += coef[n] * p
+        d += coef[n] * p * (1j * omega_half * n)
+        p *= z
+    return s, d
+
+
+@njit(cache=True)
+def _vector_series(plus, minus, omega_half, t, out):
+    """out = Σ_n plus[n, :] e^{iΩ_n t} + minus[n, :] e^{−iΩ_n t}."""
+    z = complex(math.cos(omega_half * t), math.sin(omega_half * t))
+    p = complex(1.0, 0.0)
+    out[:] = 0.0
+    for n in range(plus.shape[0]):
+        q = p.conjugate()
+        for j in range(out.size):
+            out[j] += plus[n, j] * p + minus[n, j] * q
+        p *= z
+
+
+@njit(cache=True)
+def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau):
+    """g and ġ at t0 + τ for the departure h given at t0."""
+    gh = complex(0.0, 0.0)
+    dh = complex(0.0, 0.0)
+    for j in range(h.size):
+        e = np.exp(lam[j] * tau) * h[j] * g_row[j]
+        gh += e
+        dh += lam[j] * e
+    gp, dp = _series(g_hat, omega_half, t0 + tau)
+    return gh.real + gp.real, dh.real + dp.real
+
+
+@njit(cache=True)
+def _locate(h, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1):
+    """τ ∈ (0, dt] with g(t0 + τ) = target, g0/g1 on either side: safeguarded Newton."""
+    lo, hi = 0.0, dt
+    f_lo = g0 - target
+    tau = dt * f_lo / (f_lo - (g1 - target)) if g1 != g0 else 0.5 * dt
+    for _ in range(60):
+        g, dg = _g_at(h, lam, g_row, g_hat, omega_half, t0, tau)
+        f = g - target
+        if abs(f) <= 1e-13 * (abs(target) + abs(g0) + abs(g1)) + 1e-300:
+            break
+        if (f < 0.0) == (f_lo < 0.0):
+            lo, f_lo = tau, f
+        else:
+            hi = tau
+        step = tau - f / dg if dg != 0.0 else -1.0
+        if lo < step < hi:
+            if abs(step - tau) < 1e-15 * dt:
+                tau = step
+                break
+            tau = step
+        else:
+            tau = 0.5 * (lo + hi)
+        if hi - lo < 1e-15 * dt:
+            break
+    return tau
+
+
+@njit(cache=True)
+def _boundary_terms(acc, h, t, omega_half, sign):
+    """acc[j, k] += sign · h_j e^{−iΩ_k t}: an interval's end (+) or start (−) for the lines.
+
+    Over an interval in state s, ∫ e^{λ(t−ta)} e^{−iΩt} dt · h_a = (h_b e^{−iΩ t_b} − h_a e^{−iΩ t_a})
+    / (λ − iΩ): the boundary terms add up per state and are divided once per cycle (_finish_lines).
+    """
+    r = complex(math.cos(omega_half * t), -math.sin(omega_half * t))
+    p = complex(sign, 0.0)
+    for k in range(acc.shape[1]):
+        for j in range(h.size):
+            acc[j, k] += h[j] * p
+        p *= r
+
+
+@njit(cache=True)
+def _open_set_terms(s_open, ta, tb, omega_half, n_h):
+    """s_open[m + offset] += ∫_ta^tb e^{imΩ₁t} dt, m = −(N + K − 1) .. N, offset = N + K − 1."""
+    offset = s_open.size - 1 - n_h
+    d = tb - ta
+    za = complex(math.cos(omega_half * ta), math.sin(omega_half * ta))
+    zb = complex(math.cos(omega_half * tb), math.sin(omega_half * tb))
+    # m ≥ 1 by recurrence; m ≤ −1 by conjugation; m = 0 is the length.
+    pa, pb = za, zb
+    s_open[offset] += d
+    for m in range(1, offset + 1):
+        w = m * omega_half
+        g = (pb - pa) / (1j * w)
+        if m <= n_h:
+            s_open[offset + m] += g
+        s_open[offset - m] += g.conjugate()
+        pa *= za
+        pb *= zb
+
+
+@njit(cache=True, fastmath=True)
+def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_hat, transfer,
+                  jump_hat, out_rows, out_grid, out_hat, omega_half, eps, switching, record_every,
+                  out_buf, want_lines, bounds, s_open, switch_times, max_switches):
+    """One engine cycle of k_steps grid steps from t_start (a cycle boundary).
+
+    ``h`` (departure from state ``state``'s periodic solution, eigencoordinates) is updated in
+    place. Every ``record_every``-th grid point's outputs go to out_buf[:, k // record_every]
+    (record_every = 0: none); with ``want_lines`` the interval boundary terms (per state, ``bounds``
+    (2, 2r, K)) and the open set's ∫ e^{imΩ₁t} dt (``s_open``) accumulate for _finish_lines.
+    Returns (state, switches, which are written to switch_times).
+    """
+    n = h.size
+    work = np.empty(n, np.complex128)
+    jump = np.empty(n, np.complex128)
+    t_int = t_start  # start of the current interval (between switches)
+    n_h = out_hat.shape[2] - 1
+    if want_lines:
+        _boundary_terms(bounds[state], h, t_start, omega_half, -1.0)
+        if state == 1:
+            pass  # the open interval's length is added when it ends
+    n_sw = 0
+    h0 = np.empty(n, np.complex128)
+    g_now = 0.0  # g at the current grid point
+    for j in range(n):
+        g_now += (g_row[state, j] * h[j]).real
+    g_now += g_grid[state, 0]
+    for k in range(k_steps):
+        if record_every > 0 and k % record_every == 0:
+            col = k // record_every
+            for i in range(out_buf.shape[0]):
+                acc = complex(0.0, 0.0)
+                for j in range(n):
+                    acc += out_rows[state, i, j] * h[j]
+                out_buf[i, col] = acc.real + out_grid[state, i, k]
+        kn = k + 1 if k + 1 < k_steps else 0
+        e_s = expo[state]
+        g_s = g_row[state]
+        g_end = 0.0
+        for j in range(n):  # to the step's end in the current state, and g there
+            x = h[j]
+            h0[j] = x
+            x = x * e_s[j]
+            h[j] = x
+            g_end += g_s[j].real * x.real - g_s[j].imag * x.imag
+        g_end += g_grid[state, kn]
+        if not switching or (state == 0 and g_end <= eps) or (state == 1 and g_end >= -eps):
+            g_now = g_end
+            continue
+        t0 = t_start + k * dt
+        tau0 = 0.0  # time already covered in this step
+        g_start = g_now
+        for _ in range(64):  # switches within this step (chatter)
+            if state == 0 and g_end > eps:
+                target = eps
+            elif state == 1 and g_end < -eps:
+                target = -eps
+            else:
+                break
+            rest = dt - tau0
+            tau = _locate(h0, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0, rest,
+                          target, g_start, g_end)
+            ts = t0 + tau0 + tau
+            for j in range(n):
+                work[j] = h0[j] * np.exp(lam[state, j] * tau)
+            if want_lines:  # the interval in the old state ends here
+                _boundary_terms(bounds[state], work, ts, omega_half, 1.0)
+                if state == 1:
+                    _open_set_terms(s_open, t_int, ts, omega_half, n_h)
+            _vector_series(jump_hat[state, 0], jump_hat[state, 1], omega_half, ts, jump)
+            for i in range(n):
+                acc = jump[i]
+                for j in range(n):
+                    acc += transfer[state, i, j] * work[j]
+                h0[i] = acc
+            state = 1 - state
+            t_int = ts
+            if want_lines:  # and one in the new state starts
+                _boundary_terms(bounds[state], h0, ts, omega_half, -1.0)
+            tau0 += tau
+            if n_sw < max_switches:
+                switch_times[n_sw] = ts
+            n_sw += 1
+            g_start = target
+            remaining = dt - tau0
+            g_end = 0.0
+            for j in range(n):
+                h[j] = h0[j] * np.exp(lam[state, j] * remaining)
+                g_end += (g_row[state, j] * h[j]).real
+            g_end += g_grid[state, kn]
+        g_now = g_end
+    if want_lines:
+        t_end = t_start + k_steps * dt
+        _boundary_terms(bounds[state], h, t_end, omega_half, 1.0)
+        if state == 1:
+            _open_set_terms(s_open, t_int, t_end, omega_half, n_h)
+    return state, n_sw
+
+
+# ----------------------------------------------------------------------------- driver
+
+
+def _channel_signals(buf: np.ndarray, omega: float, times: np.ndarray) -> dict[str, np.ndarray]:
+    """The six channels of physics.md §7 from the OUTPUT_ROWS record (n_rows, n_samples)."""
+    u = buf[[2, 5]].T
+    v = buf[[3, 6]].T
+    a = buf[[4, 7]].T
+    fixed = fixed_frame_bending(omega, times, u, v, a)
+    return {"torsion": buf[0], "axial": buf[1], "bending_y": buf[4], "bending_z": buf[7],
+            "bending_y_fixed": fixed[:, 0], "bending_z_fixed": fixed[:, 1]}
+
+
+def _finish_lines(ss: StateSpace, bounds: np.ndarray, s_open: np.ndarray, cycle_s: float) -> np.ndarray:
+    """Line coefficients c_k = (1/T)∫_cycle y e^{−iΩ_k t} dt of every OUTPUT_ROWS entry, exactly.
+
+    Homogeneous part: Σ_s Σ_j c_sj (boundary terms)_sjk / (λ_sj − iΩ_k) — the conjugate half of
+    Re(·) equals the direct half because h, c and λ come in conjugate pairs. Particular part: the
+    closed state's periodic solution over the whole cycle, plus (open − closed) over the open set.
+    """
+    n_lines = bounds.shape[2]
+    omega_k = ss.omega_half * np.arange(n_lines)
+    lines = np.zeros((ss.out_rows.shape[1], n_lines), complex)
+    for s in (CLOSED, OPEN):
+        lines += ss.out_rows[s] @ (bounds[s] / (ss.lam[s][:, None] - 1j * omega_k[None, :]))
+    n_h = ss.out_hat.shape[2] - 1
+    closed = np.zeros_like(lines)
+    top = min(n_h, n_lines - 1)
+    closed[:, : top + 1] = 0.5 * ss.out_hat[CLOSED][:, : top + 1] * cycle_s
+    closed[:, 0] = ss.out_hat[CLOSED][:, 0].real * cycle_s
+    lines += closed
+    delta = ss.out_hat[OPEN] - ss.out_hat[CLOSED]  # (n_out, N+1)
+    offset = s_open.size - 1 - n_h
+    n = np.arange(n_h + 1)[:, None]
+    k = np.arange(n_lines)[None, :]
+    direct = s_open[n - k + offset]  # (N+1, K): S(n − k)
+    mirror = s_open[-n - k + offset]  # S(−n − k)
+    lines += 0.5 * (delta @ direct + delta.conj() @ mirror)
+    return lines / cycle_s
+
+
+def _line_spectra(coef: np.ndarray, omega: float, band: int) -> dict[str, np.ndarray]:
+    """Half-order amplitudes A(k), k = 0..band, of every channel from the complex line coefficients
+    c_k = (1/T)∫ y e^{−iΩ_k t} dt of the OUTPUT_ROWS (k = 0..band + 2); A₀ = |c₀|, A_k = 2|c_k|.
+
+    The fixed frame (D17): y_f = R(ωt)[a + 2ωJv − ω²u], and cos/sin(ωt) move line k to k ± 2.
+    """
+    def amp(c):
+        a = 2.0 * np.abs(c[: band + 1])
+        a[0] *= 0.5
+        return a
+
+    u, v, a = coef[[2, 5]], coef[[3, 6]], coef[[4, 7]]
+    rel = a + 2.0 * omega * np.array([-v[1], v[0]]) - omega**2 * u  # (2, band + 3)
+
+    def at(x, k):  # line k of a real signal, negative k by conjugation
+        return x[k] if k >= 0 else np.conj(x[-k])
+
+    fixed = np.zeros((2, band + 1), complex)
+    for k in range(band + 1):
+        ry_m, ry_p, rz_m, rz_p = at(rel[0], k - 2), at(rel[0], k + 2), at(rel[1], k - 2), at(rel[1], k + 2)
+        fixed[0, k] = 0.5 * (ry_m + ry_p) - (rz_m - rz_p) / 2j
+        fixed[1, k] = (ry_m - ry_p) / 2j + 0.5 * (rz_m + rz_p)
+    return {"torsion": amp(coef[0]), "axial": amp(coef[1]), "bending_y": amp(coef[4]),
+            "bending_z": amp(coef[7]), "bending_y_fixed": amp(fixed[0]), "bending_z_fixed": amp(fixed[1])}
+
+
+@dataclass(frozen=True, eq=False)
+class SteadyResponse:
+    """The breathing system's cycle-periodic response (the last, analysed cycle)."""
+
+    line_coefficients: np.ndarray  # (n_out rows, band + 3) complex: (1/T)∫ y e^{−iΩ_k t} dt, exact
+    signals: np.ndarray  # (n_out rows, n_samples) over the analysed cycle
+    sample_times_s: np.ndarray
+    switch_times_s: np.ndarray
+    cycles: int  # engine cycles simulated, the analysed one included
+    steady: bool
+    steady_errors: np.ndarray  # per output row: RMS change of the last two settling cycles / RMS
+    reduced_size: int
+
+
+def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_vector, hysteresis_relative: float,
+                           rigid: np.ndarray, output_dofs: dict, cycle_s: float, band: int,
+                           fast: FastSettings = FastSettings(), dashpots=None,
+                           error_metric=None) -> SteadyResponse:
+    """Periodic response of M ü + D_s u̇ + K_s u = F(t), s switched by g·u (§5.1), from matrices.
+
+    ``load`` is a :class:`simulate.loads.HarmonicLoad` whose half-order 1 has period ``cycle_s``;
+    ``switch_vector`` None is the linear (closed) system; ``output_dofs`` names the dofs of
+    OUTPUT_ROWS (keys torsion, axial, bending_y, bending_z). ``error_metric(pair, n)`` returns the
+    steady-state errors of two concatenated settling cycles (default: per output row).
+    """
+    reduced = reduce_model(mass, stiffness, damping, load, switch_vector, rigid, fast.cutoff_hz, dashpots)
+    ss = state_space(reduced, load, switch_vector, output_dofs)
+    k_steps = math.ceil(cycle_s / fast.check_step_s - 1e-9)
+    dt = cycle_s / k_steps
+    if 2 * band >= k_steps:
+        from .errors import InputError
+
+        raise InputError(f"band of {band} half-orders exceeds the Nyquist frequency of the {dt:.3g} s grid")
+    g_grid = _on_grid(ss.g_hat, k_steps)
+    out_grid = np.ascontiguousarray(_on_grid(ss.out_hat, k_steps))
+    switching = switch_vector is not None
+    eps = 0.0
+    if switching:  # ε_g as the reference sets it: closed steady state, 2048 samples of a cycle (§5.4)
+        eps = hysteresis_relative * float(np.max(np.abs(_on_grid(ss.g_hat[0], 2048))))
+    expo = np.exp(ss.lam * dt)
+    h = np.zeros(ss.lam.shape[1], complex)  # start on the closed state's periodic solution
+    state = CLOSED
+    if switching and g_grid[0, 0] > eps:  # open from the start: carry the state over at t = 0
+        h = ss.jump_hat[CLOSED, 0].sum(axis=0) + ss.jump_hat[CLOSED, 1].sum(axis=0)
+        state = OPEN
+    n_out = len(OUTPUT_ROWS)
+    n_lines = band + 3  # k ≤ band + 2: the fixed frame shifts lines by ±2
+    record_every = max(1, k_steps // STEADY_SAMPLES)
+    n_coarse = math.ceil(k_steps / record_every)
+    switch_times = []
+    errors = np.full(n_out, np.inf)
+    max_sw = 100000
+    sw_buf = np.empty(max_sw)
+    n_state = ss.lam.shape[1]
+    no_bounds = np.zeros((2, n_state, 1), complex)
+    no_open = np.zeros(1, complex)
+    if error_metric is None:
+        def error_metric(pair, n, times):
+            return np.array([steady_state_error(row, n) for row in pair])
+    previous = None
+    steady, used = False, 0
+    while used < fast.max_cycles - 1:  # settle: coarse samples, compared cycle to cycle (§7)
+        buf = np.empty((n_out, n_coarse))
+        state, n_sw = advance_cycle(state, h, used * cycle_s, dt, k_steps, ss.lam, expo, ss.g_row,
+                                    g_grid, ss.g_hat, ss.transfer, ss.jump_hat, ss.out_rows, out_grid,
+                                    ss.out_hat, ss.omega_half, eps, switching, record_every, buf, False,
+                                    no_bounds, no_open, sw_buf, max_sw)
+        switch_times.extend(sw_buf[: min(n_sw, max_sw)])
+        used += 1
+        if previous is not None:
+            phase = record_every * dt * np.arange(n_coarse)
+            times = np.concatenate([(used - 2) * cycle_s + phase, (used - 1) * cycle_s + phase])
+            errors = np.asarray(error_metric(np.hstack([previous, buf]), n_coarse, times))
+            if np.all(errors < fast.steady_tolerance):
+                steady = True
+                break
+        previous = buf
+    # The analysed cycle: the exact line integrals (no aliasing), and signal samples every
+    # ``every`` grid points (at least 8 per period of the band's top line).
+    every = max(1, k_steps // (8 * band))
+    n_sig = math.ceil(k_steps / every)
+    buf = np.empty((n_out, n_sig))
+    bounds = np.zeros((2, n_state, n_lines), complex)
+    n_h = ss.out_hat.shape[2] - 1
+    s_open = np.zeros(2 * n_h + n_lines, complex)
+    t0 = used * cycle_s
+    state, n_sw = advance_cycle(state, h, t0, dt, k_steps, ss.lam, expo, ss.g_row, g_grid, ss.g_hat,
+                                ss.transfer, ss.jump_hat, ss.out_rows, out_grid, ss.out_hat, ss.omega_half,
+                                eps, switching, every, buf, True, bounds, s_open, sw_buf, max_sw)
+    switch_times.extend(sw_buf[: min(n_sw, max_sw)])
+    used += 1
+    return SteadyResponse(_finish_lines(ss, bounds, s_open, cycle_s), buf, t0 + every * dt * np.arange(n_sig),
+                          np.array(switch_times), used, steady, errors, int(reduced.basis.shape[1]))
+
+
+def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSettings = FastSettings()):
+    """One simulation with the fast solver; the same :class:`SimulationResult` as the reference's."""
+    from .simulation import SimulationResult, SolverSettings, assemble_run
+
+    settings = settings or SolverSettings()
+    run = assemble_run(crankshaft, engine, point, crack, settings.damping)
+    omega = point.omega_rad_s
+
+    def channel_errors(pair, n, times):  # physics.md §7 on the six channels
+        sig = _channel_signals(pair, omega, times)
+        return [steady_state_error(sig[ch], n) for ch in CHANNELS]
+
+    resp = breathing_steady_state(run.mass, run.stiffness, run.damping, run.load, run.switch_vector,
+                                  settings.hysteresis_relative, run.rigid, run.output_dofs, point.cycle_s,
+                                  point.band_half_orders, fast,
+                                  run.model.bearing_damping if settings.damping.dashpots else None,
+                                  channel_errors)
+    acc = _channel_signals(resp.signals, omega, resp.sample_times_s)
+    half = _line_spectra(resp.line_coefficients, omega, point.band_half_orders)
+    in_band = {ch: min(PAPER_IN_BAND + (2 if ch.endswith("_fixed") else 0), point.band_half_orders)
+               for ch in CHANNELS}
+    errors = dict(zip(CHANNELS, (float(e) for e in resp.steady_errors)))
+    if not resp.steady:
+        errors = {ch: max(e, 1.0) for ch, e in errors.items()}  # flags the run as not steady
+    dt_signal = float(resp.sample_times_s[1] - resp.sample_times_s[0])
+    return SimulationResult(
+        point=point, crack=crack, settings=settings, time_step_s=dt_signal,
+        steps_per_cycle=resp.signals.shape[1], time_s=resp.sample_times_s, signals=acc, half_orders=half,
+        crack_index={ch: crack_index(half[ch], in_band[ch]) for ch in CHANNELS},
+        steady_state_error=errors, switch_times_s=resp.switch_times_s, rayleigh=run.rayleigh,
+        output_nodes=run.output_nodes, solver="fast", cycles_simulated=resp.cycles,
+        reduced_size=resp.reduced_size)

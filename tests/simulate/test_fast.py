@@ -1,0 +1,153 @@
+"""The fast breathing-crack solver (simulate/fast.py) against exact and independent solutions."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.integrate import solve_ivp
+
+from simulate.assembly import Crack
+from simulate.crankshaft import load_crankshaft
+from simulate.engine import load_engine
+from simulate.fast import FastSettings, breathing_steady_state, reduce_model, run_fast
+from simulate.harmonic import linear_steady_state
+from simulate.loads import HarmonicLoad, OperatingPoint
+from simulate.simulation import SolverSettings, assemble_run, run_simulation
+from simulate.spectra import ROTATING_CHANNELS, amplitude_spectrum
+
+DATA = Path(__file__).resolve().parents[2] / "data"
+
+
+@pytest.fixture(scope="module")
+def files():
+    return (load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml"),
+            load_engine(DATA / "engines" / "paper_engine.toml"))
+
+
+def test_reduced_basis_is_exact_statically_and_in_band(files):
+    run = assemble_run(*files, OperatingPoint(1500.0), Crack(16, 0.2))
+    red = reduce_model(run.mass, run.stiffness, run.damping, run.load, run.switch_vector, run.rigid,
+                       20000.0, run.model.bearing_damping)
+    psi, r = red.basis, red.basis.shape[1]
+    assert np.allclose(psi.T @ (run.mass @ psi), np.eye(r), atol=1e-12)
+    sel = np.array(list(run.output_dofs.values()))
+    for s in (0, 1):  # both crack states, three harmonics of the load (50, 200, 500 Hz)
+        k, d, m = run.stiffness[s], run.damping[s], run.mass
+        for n in (4, 16, 40):
+            w = 0.5 * n * run.load.omega_rad_s
+            f = run.load.harmonic(n)
+            full = spla.spsolve(sp.csc_matrix(k - w * w * m + 1j * w * d, dtype=complex), f)
+            q = np.linalg.solve(red.stiffness[s] - w * w * np.eye(r) + 1j * w * red.damping[s], psi.T @ f)
+            qr = np.linalg.solve(-w * w * np.eye(red.rigid.shape[1]) + 1j * w * red.rigid_damping, red.rigid.T @ f)
+            u = psi @ q + red.rigid @ qr
+            assert np.allclose(u[sel], full[sel], rtol=1e-6, atol=0)
+
+
+def test_linear_run_equals_the_frequency_domain_steady_state(files):
+    point = OperatingPoint(1500.0)
+    fast = run_fast(*files, point, None)
+    run = assemble_run(*files, point, None)
+    sel = np.array([run.output_dofs[c] for c in ROTATING_CHANNELS])
+    exact = linear_steady_state(run.mass, run.stiffness[0], run.damping[0], run.load, run.rigid, select=sel)
+    acc = exact.acceleration_amplitudes()  # (harmonics, channels)
+    for i, ch in enumerate(ROTATING_CHANNELS):
+        lines = fast.half_orders[ch][1:41]
+        big = acc[:40, i] > 1e-3 * acc[:40, i].max()
+        assert np.allclose(lines[big], acc[:40, i][big], rtol=1e-6)
+    assert fast.steady and fast.cycles_simulated <= 3  # it starts on the periodic solution
+
+
+def _bilinear_system():
+    """Three masses on springs; the middle spring softens when g·u = u₂ − u₁ > 0 (open)."""
+    m = np.diag([1.0, 1.5, 1.0])
+    k_closed = np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]]) * 4.0e4
+    soft = 0.6 * 4.0e4
+    k_open = k_closed.copy()
+    k_open[np.ix_([0, 1], [0, 1])] -= soft * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    d = 2e-4 * k_closed + 3.0 * m
+    d_open = 2e-4 * k_open + 3.0 * m
+    g = np.array([-1.0, 1.0, 0.0])
+    omega = 2 * math.pi * 3.0  # half-order 1 = 1.5 Hz: cycle 2/3 s
+    coef = np.zeros((3, 6), complex)
+    coef[0, 0], coef[0, 2], coef[2, 1], coef[1, 5] = 40.0, 25.0j, 30.0, 12.0 - 5.0j
+    load = HarmonicLoad(omega, np.array([5.0, 0.0, -3.0]), np.arange(3), coef)
+    return m, (k_closed, k_open), (d, d_open), load, g
+
+
+def test_bilinear_three_mass_system_against_scipy_event_integration():
+    m, (ka, kb), (da, db), load, g = _bilinear_system()
+    cycle = 4 * math.pi / load.omega_rad_s
+    outputs = {"torsion": 0, "axial": 1, "bending_y": 2, "bending_z": 1}
+    fast = breathing_steady_state(sp.csr_matrix(m), (sp.csr_matrix(ka), sp.csr_matrix(kb)),
+                                  (sp.csr_matrix(da), sp.csr_matrix(db)), load, g, 0.0, np.zeros((3, 0)),
+                                  outputs, cycle, 40, FastSettings(cutoff_hz=1e6, check_step_s=cycle / 4000,
+                                                                    steady_tolerance=1e-9))
+    assert fast.steady and fast.switch_times_s.size > 0
+    # Independent: DOP853 with event location on g·u, many cycles, then one densely sampled cycle.
+    minv = np.linalg.inv(m)
+
+    def rhs(state):
+        def f(t, y):
+            u, v = y[:3], y[3:]
+            k, d = (ka, da) if state == 0 else (kb, db)
+            return np.concatenate([v, minv @ (load(t) - k @ u - d @ v)])
+        return f
+
+    def crossing(t, y):
+        return g @ y[:3]
+
+    crossing.terminal = True
+    t, y, state = 0.0, np.zeros(6), 0
+    n_cycles = fast.cycles + 20  # damping 3 s⁻¹ on 2/3 s cycles: the start is gone by e⁻²⁰
+    t_end = n_cycles * cycle
+    samples = np.linspace((n_cycles - 1) * cycle, t_end, 4096, endpoint=False)
+    record = []
+    while t < t_end - 1e-12:
+        crossing.direction = 1.0 if state == 0 else -1.0
+        sol = solve_ivp(rhs(state), (t, t_end), y, method="DOP853", rtol=1e-11, atol=1e-13,
+                        events=crossing, dense_output=True)
+        t_stop = sol.t[-1]
+        inside = samples[(samples >= t) & (samples < t_stop)]
+        if inside.size:
+            record.extend(sol.sol(inside)[:3].T)
+        t, y = t_stop, sol.y[:, -1]
+        if sol.status == 1:
+            state = 1 - state
+    u = np.array(record)  # (4096, 3) displacements over the last cycle
+    # Rows y_u (dof 2) and z_u (dof 1) of the fast solver's exact line coefficients.
+    for row, dof in ((2, 2), (5, 1)):
+        exact = 2.0 * np.abs(fast.line_coefficients[row, 1:41])
+        sampled = amplitude_spectrum(u[:, dof])[1:41]
+        big = sampled > 1e-3 * sampled.max()
+        assert big.sum() > 5
+        assert np.allclose(exact[big], sampled[big], rtol=1e-4)
+        assert abs(fast.line_coefficients[row, 0].real - u[:, dof].mean()) < 1e-6 * np.abs(u[:, dof]).max()
+
+
+@pytest.mark.slow
+def test_fast_against_the_reference_on_the_paper_crankshaft(files):
+    """Element 16, a/h = 0.2, 1500 rpm, 40 harmonics: issue 5's criterion on one case.
+
+    The reference at half its default step stands for the converged truth; the fast solver's
+    median line error must not exceed the reference's own (default step) error in any channel,
+    and torsion and axial lines agree within 1%.
+    """
+    point, crack = OperatingPoint(1500.0), Crack(16, 0.2)
+    fast = run_fast(*files, point, crack)
+    ref = run_simulation(*files, point, crack, SolverSettings(cycles=10, discard_cycles=6))
+    half = run_simulation(*files, point, crack, SolverSettings(cycles=10, discard_cycles=6, max_time_step_s=2.5e-6))
+    assert fast.steady and ref.steady and fast.switch_times_s.size / fast.cycles_simulated == pytest.approx(6)
+    for ch in half.half_orders:
+        truth = half.half_orders[ch][1:]
+        big = truth > 1e-3 * truth.max()
+
+        def median_error(r):
+            return np.median(np.abs(r.half_orders[ch][1:][big] / truth[big] - 1))
+
+        assert median_error(fast) <= median_error(ref), ch
+        if ch in ("torsion", "axial"):
+            assert np.allclose(fast.half_orders[ch][1:][big], truth[big], rtol=0.01)
+            assert fast.crack_index[ch] == pytest.approx(half.crack_index[ch], rel=0.01)
