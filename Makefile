@@ -25,7 +25,7 @@ demo: $(STAMP)
 	@echo
 	$(VENV)/bin/crankcrack crack-sweep --crankshaft data/crankshafts/single_cylinder.toml --crack-element 5 --depths 0:0.6:0.1 --plot runs/demo/fig6_single_cylinder.png
 	@echo
-	$(VENV)/bin/crankcrack simulate --crankshaft data/crankshafts/paper_4cyl.toml --rpm 1500 --crack 16:0.2 --cycles 8 --out runs/demo/crack16_20pct.h5 --plot runs/demo/crack16_20pct_spectra.png
+	$(VENV)/bin/crankcrack simulate --crankshaft data/crankshafts/paper_4cyl.toml --rpm 1500 --crack 16:0.2 --out runs/demo/crack16_20pct.h5 --plot runs/demo/crack16_20pct_spectra.png
 	@echo "demo outputs are in runs/demo/"
 
 # CalculiX for the solid-FE check; without it (no root, no network) that one test is skipped.
@@ -42,6 +42,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_modes.py
 	$(PY) benchmarks/bench_transient.py
 	$(PY) benchmarks/paper_section7.py
+	OMP_NUM_THREADS=1 $(PY) benchmarks/bench_solvers.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

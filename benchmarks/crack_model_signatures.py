@@ -1,10 +1,12 @@
 """Crack signatures of the paper §7 setting with each crack-element form (issue 4, deliverable 4).
 
-Crack in element 16, 1500 rpm, 40 harmonics; R_c per channel for the physics.md default element,
-the paper-literal one and the exact torsion/shear tractions, and each form's change against the
-default. Records of 8 cycles (6 discarded; steady to < 1e-6).
+Crack in element 16, 1500 rpm, 40 harmonics; R_c per channel for the default element (exact
+torsion/shear tractions with the inclined-crack mode-III factor), physics.md §3.3's linearized
+tractions and the paper-literal form, and each form's change against the default. The fast solver
+runs them (it agrees with the reference, benchmarks/fast_vs_reference.py); ``--reference`` uses
+the reference solver (8 cycles, 6 discarded).
 
-    python benchmarks/crack_model_signatures.py
+    python benchmarks/crack_model_signatures.py [--reference]
 """
 
 import sys
@@ -15,25 +17,30 @@ from simulate.crack import CRACK_MODELS
 from simulate.crankshaft import load_crankshaft
 from simulate.engine import load_engine
 from simulate.loads import OperatingPoint
+from simulate.fast import run_fast
 from simulate.simulation import SolverSettings, run_simulation
 from simulate.spectra import CHANNELS
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 DEPTHS = (0.02, 0.1, 0.2, 0.4)
+MODELS = ("default", "linearized", "paper")
 
 
 def main():
     crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
     engine = load_engine(DATA / "engines" / "paper_engine.toml")
     settings = SolverSettings(cycles=8, discard_cycles=6)
+    reference = "--reference" in sys.argv
     rc = {}
-    for name in ("default", "paper", "exact-tractions"):
+    for name in MODELS:
         for d in DEPTHS:
-            r = run_simulation(crank, engine, OperatingPoint(1500.0), Crack(16, d, CRACK_MODELS[name]), settings)
+            crack = Crack(16, d, CRACK_MODELS[name])
+            r = (run_simulation(crank, engine, OperatingPoint(1500.0), crack, settings) if reference
+                 else run_fast(crank, engine, OperatingPoint(1500.0), crack))
             rc[name, d] = r.crack_index
             print(f"{name:>15} {d:.2f}: {r.switch_times_s.size} switches, steady={r.steady}", file=sys.stderr)
     print(f"{'model':>15} {'depth':>5} " + " ".join(f"{c:>16}" for c in CHANNELS))
-    for name in ("default", "paper", "exact-tractions"):
+    for name in MODELS:
         for d in DEPTHS:
             cells = []
             for c in CHANNELS:

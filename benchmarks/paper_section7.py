@@ -5,7 +5,10 @@ last 10 analysed). Prints R_c per channel, checks (1) R_c < 1e-4 without a crack
 strictly with depth in every channel, (3) in-band lines (≤ 500 Hz, k ≤ 40) of torsion, axial and
 bending-y changing by < 10 % for depths up to 20 %, measured against the channel's largest line.
 
-    python benchmarks/paper_section7.py [--cycles 16] [--json]
+The element is ``--crack-model`` (default: physics.md's linearized form, whose R_c physics.md
+T7.3 tabulates; ``default`` is crankcrack's default element).
+
+    python benchmarks/paper_section7.py [--cycles 16] [--crack-model linearized|default|paper] [--json]
 """
 
 import argparse
@@ -30,8 +33,12 @@ DEPTHS = (0.0, 0.02, 0.04, 0.10, 0.20, 0.40)
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cycles", type=int, default=16)
+    parser.add_argument("--crack-model", choices=("linearized", "default", "paper"), default="linearized")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
+    from simulate.crack import CRACK_MODELS
+
+    options = CRACK_MODELS[args.crack_model]
     crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
     engine = load_engine(DATA / "engines" / "paper_engine.toml")
     settings = SolverSettings(cycles=args.cycles, discard_cycles=min(6, args.cycles - 2))
@@ -39,7 +46,7 @@ def main(argv=None):
     for depth in DEPTHS:
         t0 = time.perf_counter()
         results[depth] = run_simulation(crank, engine, OperatingPoint(1500.0, harmonics=40),
-                                        Crack(16, depth), settings)
+                                        Crack(16, depth, options), settings)
         print(f"depth {depth:4.2f}: {time.perf_counter() - t0:5.1f} s, "
               f"{results[depth].switch_times_s.size} switches, steady={results[depth].steady}",
               file=sys.stderr)

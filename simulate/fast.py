@@ -79,24 +79,21 @@ class FastSettings:
 
 
 def _m_orthonormalize(vectors: np.ndarray, mass, against: np.ndarray, drop: float = 1e-8) -> np.ndarray:
-    """Columns of ``vectors`` made M-orthonormal to ``against`` and to each other (twice-MGS);
-    nearly dependent ones dropped."""
-    kept = []
-    basis = against
-    m_basis = mass @ basis
-    for x in vectors.T:
-        norm0 = math.sqrt(max(float(x @ (mass @ x)), 0.0))
-        if norm0 == 0.0:
-            continue
-        y = x / norm0
+    """Columns of ``vectors`` made M-orthonormal to ``against`` (M-orthonormal) and to each other.
+
+    Block Gram–Schmidt twice against ``against``, then the symmetric orthonormalisation of what is
+    left (eigenvectors of its M-Gram matrix), dropping directions below ``drop`` of their norm.
+    """
+    x = vectors / np.sqrt(np.maximum(np.einsum("ij,ij->j", vectors, mass @ vectors), 1e-300))
+    m_against = mass @ against
+    for sweep in range(2):  # the second sweep cleans the round-off the first one amplified
         for _ in range(2):
-            y = y - basis @ (m_basis.T @ y)
-            for k in kept:
-                y = y - k * float(k @ (mass @ y))
-        norm = math.sqrt(max(float(y @ (mass @ y)), 0.0))
-        if norm > drop:
-            kept.append(y / norm)
-    return np.array(kept).T if kept else np.zeros((vectors.shape[0], 0))
+            x = x - against @ (m_against.T @ x)
+        gram = x.T @ (mass @ x)
+        w, u = np.linalg.eigh(0.5 * (gram + gram.T))
+        keep = w > (drop**2 if sweep == 0 else 0.5)
+        x = x @ (u[:, keep] / np.sqrt(w[keep]))
+    return x
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,14 +108,21 @@ class ReducedModel:
     n_modes: int  # closed-state modes among the r vectors (the rest are static corrections)
 
 
+def closed_modes(stiffness, mass, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenpairs of (K_a, M) up to ``cutoff_hz`` (rigid modes included), M-orthonormal."""
+    k = stiffness.toarray() if sp.issparse(stiffness) else np.asarray(stiffness)
+    m = mass.toarray() if sp.issparse(mass) else np.asarray(mass)
+    return sla.eigh(k, m, subset_by_value=(-np.inf, (2 * math.pi * cutoff_hz) ** 2))
+
+
 def reduce_model(mass, stiffness: tuple, damping: tuple, load, switch_vector: np.ndarray | None,
-                 rigid: np.ndarray, cutoff_hz: float, dashpots=None) -> ReducedModel:
+                 rigid: np.ndarray, cutoff_hz: float, dashpots=None, modes=None) -> ReducedModel:
     """Closed-state modes ≤ cutoff + static corrections (crack, load, static load, g, the dofs of
     non-proportional ``dashpots``), Ritz-solved."""
     m = sp.csr_matrix(mass)
     k_a, k_b = (sp.csr_matrix(k) for k in stiffness)
     n = m.shape[0]
-    lam, phi = sla.eigh(k_a.toarray(), m.toarray(), subset_by_value=(-np.inf, (2 * math.pi * cutoff_hz) ** 2))
+    lam, phi = closed_modes(k_a, m, cutoff_hz) if modes is None else modes
     elastic = lam > (2 * math.pi * 1.0) ** 2
     phi = phi[:, elastic]
     # Right-hand sides whose quasi-static answer the truncated modes must not lose.
@@ -202,7 +206,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
     g_q = psi.T @ switch_vector if switch_vector is not None else np.zeros(r)
     sel, spec = _output_matrix(psi.shape[0], output_dofs)
     c_q = psi[sel]  # (4, r)
-    lam, g_row, out_rows, w_hat, z_hat, vinv_all = [], [], [], [], [], []
+    lam, g_row, out_rows, w_hat, z_hat, vinv_all, vec_all = [], [], [], [], [], [], []
     for s in (CLOSED, OPEN):
         a = np.block([[np.zeros((r, r)), np.eye(r)], [-reduced.stiffness[s], -reduced.damping[s]]])
         ev, vec = sla.eig(a)
@@ -214,6 +218,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         wh = fw / (1j * big_omega[None, :] - ev[:, None])  # periodic particular solution
         lam.append(ev)
         vinv_all.append(vinv)
+        vec_all.append(vec)
         w_hat.append(wh.T)
         z_hat.append(vec @ wh)  # (2r, N+1) physical reduced state harmonics
         g_row.append(g_q @ vec[:r])
@@ -251,7 +256,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         cr = phi_r[sel]
         for i, (row, order) in enumerate(spec):
             out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
-    transfer = np.array([vinv_all[1 - s] @ np.linalg.inv(vinv_all[s]) for s in (CLOSED, OPEN)])
+    transfer = np.array([vinv_all[1 - s] @ vec_all[s] for s in (CLOSED, OPEN)])
     # z_p(t) is the real part of Σ ẑ_n e^{iΩ_n t}; V⁻¹ is complex, so both phasor senses are kept.
     jump_hat = np.array([[0.5 * (vinv_all[1 - s] @ dz).T, 0.5 * (vinv_all[1 - s] @ dz.conj()).T]
                          for s in (CLOSED, OPEN) for dz in [z_hat[s] - z_hat[1 - s]]])
@@ -558,15 +563,17 @@ class SteadyResponse:
 def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_vector, hysteresis_relative: float,
                            rigid: np.ndarray, output_dofs: dict, cycle_s: float, band: int,
                            fast: FastSettings = FastSettings(), dashpots=None,
-                           error_metric=None) -> SteadyResponse:
+                           error_metric=None, modes=None) -> SteadyResponse:
     """Periodic response of M ü + D_s u̇ + K_s u = F(t), s switched by g·u (§5.1), from matrices.
 
     ``load`` is a :class:`simulate.loads.HarmonicLoad` whose half-order 1 has period ``cycle_s``;
     ``switch_vector`` None is the linear (closed) system; ``output_dofs`` names the dofs of
     OUTPUT_ROWS (keys torsion, axial, bending_y, bending_z). ``error_metric(pair, n)`` returns the
-    steady-state errors of two concatenated settling cycles (default: per output row).
+    steady-state errors of two concatenated settling cycles (default: per output row); ``modes``
+    are the closed state's (eigenvalues, M-orthonormal vectors) up to the cutoff, if known.
     """
-    reduced = reduce_model(mass, stiffness, damping, load, switch_vector, rigid, fast.cutoff_hz, dashpots)
+    reduced = reduce_model(mass, stiffness, damping, load, switch_vector, rigid, fast.cutoff_hz, dashpots,
+                           modes)
     ss = state_space(reduced, load, switch_vector, output_dofs)
     k_steps = math.ceil(cycle_s / fast.check_step_s - 1e-9)
     dt = cycle_s / k_steps
@@ -641,7 +648,14 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
     from .simulation import SimulationResult, SolverSettings, assemble_run
 
     settings = settings or SolverSettings()
-    run = assemble_run(crankshaft, engine, point, crack, settings.damping)
+    modes = []
+
+    def first_mode_hz(model):  # one eigensolution serves the Rayleigh fit and the reduction
+        modes.append(closed_modes(model.stiffness, model.mass, fast.cutoff_hz))
+        lam = modes[0][0]
+        return math.sqrt(lam[lam > (2 * math.pi * 1.0) ** 2][0]) / (2 * math.pi)
+
+    run = assemble_run(crankshaft, engine, point, crack, settings.damping, first_mode_hz)
     omega = point.omega_rad_s
 
     def channel_errors(pair, n, times):  # physics.md §7 on the six channels
@@ -652,7 +666,7 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
                                   settings.hysteresis_relative, run.rigid, run.output_dofs, point.cycle_s,
                                   point.band_half_orders, fast,
                                   run.model.bearing_damping if settings.damping.dashpots else None,
-                                  channel_errors)
+                                  channel_errors, modes[0])
     acc = _channel_signals(resp.signals, omega, resp.sample_times_s)
     half = _line_spectra(resp.line_coefficients, omega, point.band_half_orders)
     in_band = {ch: min(PAPER_IN_BAND + (2 if ch.endswith("_fixed") else 0), point.band_half_orders)

@@ -15,7 +15,7 @@ import numpy as np
 
 from .assembly import RX, UX, UY, UZ, Crack, Model, assemble, rigid_body_modes
 from .crankshaft import Crankshaft
-from .damping import DampingSpec, damping_matrix, rayleigh_for_model
+from .damping import DampingSpec, damping_matrix, rayleigh_coefficients, rayleigh_for_model
 from .engine import Engine
 from .errors import InputError
 from .harmonic import linear_steady_state
@@ -140,8 +140,13 @@ class AssembledRun:
 
 
 def assemble_run(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack: Crack | None,
-                 damping_spec: DampingSpec = DampingSpec()) -> AssembledRun:
-    """Both crack states, damping (§4.5), the engine load (§6) and the output dofs (§7)."""
+                 damping_spec: DampingSpec = DampingSpec(),
+                 first_mode_hz: Callable[[Model], float] | None = None) -> AssembledRun:
+    """Both crack states, damping (§4.5), the engine load (§6) and the output dofs (§7).
+
+    ``first_mode_hz(model)`` gives the first flexible frequency of the closed model for the
+    Rayleigh fit (default: a modal analysis; the fast solver passes its own eigensolution).
+    """
     for b in crankshaft.bearings:
         if b.stiffness_n_per_m[0] != b.stiffness_n_per_m[1] or b.damping_n_s_per_m[0] != b.damping_n_s_per_m[1]:
             # In the rotating frame an anisotropic support is 2ω-periodic (physics.md §4.3);
@@ -152,7 +157,12 @@ def assemble_run(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, 
     model = assemble(mesh, "bearings", crack)
     k_closed = model.stiffness
     k_open = model.stiffness_open if crack is not None else model.stiffness
-    alpha, beta, f1 = rayleigh_for_model(model, damping_spec)
+    if first_mode_hz is None:
+        alpha, beta, f1 = rayleigh_for_model(model, damping_spec)
+    else:
+        f1 = first_mode_hz(model)
+        alpha, beta = rayleigh_coefficients(f1, damping_spec.upper_hz, damping_spec.ratio_first,
+                                            damping_spec.ratio_upper)
     dashpots = damping_spec.dashpots
     damping = (damping_matrix(model, k_closed, alpha, beta, dashpots),
                damping_matrix(model, k_open, alpha, beta, dashpots))
