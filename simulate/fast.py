@@ -42,6 +42,7 @@ from .spectra import CHANNELS, PAPER_IN_BAND, crack_index, fixed_frame_bending, 
 OUTPUT_ROWS = ("torsion_a", "axial_a", "y_u", "y_v", "y_a", "z_u", "z_v", "z_a")
 CLOSED, OPEN = 0, 1
 STEADY_SAMPLES = 512  # samples per cycle compared by the steady-state check while settling
+MAX_SWITCHES_PER_STEP = 100000  # beyond this the switching is Zeno-like: the run stops with an error
 
 
 @dataclass(frozen=True)
@@ -432,7 +433,11 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
         t0 = t_start + k * dt
         tau0 = 0.0  # time already covered in this step
         g_start = g_now
-        for _ in range(64):  # switches within this step (chatter)
+        for n_here in range(MAX_SWITCHES_PER_STEP + 1):  # switches within this step (chatter)
+            if n_here == MAX_SWITCHES_PER_STEP:
+                # Leaving the step with g on the wrong side would pump energy into the system
+                # (switching out of phase with g): stop instead (Zeno-like chatter).
+                return state, -1
             if state == 0 and g_end > eps:
                 target = eps
             elif state == 1 and g_end < -eps:
@@ -546,6 +551,13 @@ def _line_spectra(coef: np.ndarray, omega: float, band: int) -> dict[str, np.nda
             "bending_z": amp(coef[7]), "bending_y_fixed": amp(fixed[0]), "bending_z_fixed": amp(fixed[1])}
 
 
+def _check_switches(n_sw: int, t_cycle: float) -> None:
+    if n_sw < 0:
+        raise RuntimeError(f"fast solver: more than {MAX_SWITCHES_PER_STEP} crack switches within one "
+                           f"step in the cycle from t = {t_cycle:.4g} s (Zeno-like chatter); use "
+                           "--solver reference or a larger hysteresis")
+
+
 @dataclass(frozen=True, eq=False)
 class SteadyResponse:
     """The breathing system's cycle-periodic response (the last, analysed cycle)."""
@@ -615,6 +627,7 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
                                     g_grid, ss.g_hat, ss.transfer, ss.jump_hat, ss.out_rows, out_grid,
                                     ss.out_hat, ss.omega_half, eps, switching, record_every, buf, False,
                                     no_bounds, no_open, sw_buf, max_sw)
+        _check_switches(n_sw, used * cycle_s)
         switch_times.extend(sw_buf[: min(n_sw, max_sw)])
         used += 1
         if previous is not None:
@@ -637,6 +650,7 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     state, n_sw = advance_cycle(state, h, t0, dt, k_steps, ss.lam, expo, ss.g_row, g_grid, ss.g_hat,
                                 ss.transfer, ss.jump_hat, ss.out_rows, out_grid, ss.out_hat, ss.omega_half,
                                 eps, switching, every, buf, True, bounds, s_open, sw_buf, max_sw)
+    _check_switches(n_sw, t0)
     switch_times.extend(sw_buf[: min(n_sw, max_sw)])
     used += 1
     return SteadyResponse(_finish_lines(ss, bounds, s_open, cycle_s), buf, t0 + every * dt * np.arange(n_sig),

@@ -151,3 +151,14 @@ def test_fast_against_the_reference_on_the_paper_crankshaft(files):
         if ch in ("torsion", "axial"):
             assert np.allclose(fast.half_orders[ch][1:][big], truth[big], rtol=0.01)
             assert fast.crack_index[ch] == pytest.approx(half.crack_index[ch], rel=0.01)
+
+
+@pytest.mark.slow
+def test_chattering_web_settles(files):
+    # Element 7 chatters under the rotation indicator (thousands of switches per cycle). Leaving a
+    # step with g on the wrong side of the hysteresis band pumps energy in (the solver once blew
+    # up that way); every switch is resolved, and the cycle-periodic state is reached.
+    run = run_fast(*files, OperatingPoint(1500.0), Crack(7, 0.2))
+    assert run.steady and run.switch_times_s.size / run.cycles_simulated > 1000
+    ref_scale = run_fast(*files, OperatingPoint(1500.0), None).half_orders["torsion"][1:41].max()
+    assert run.half_orders["torsion"][1:41].max() < 2 * ref_scale  # bounded: no energy pumping
