@@ -181,7 +181,8 @@ class StateSpace:
     g_row: np.ndarray  # (2, 2r) g in eigencoordinates
     out_rows: np.ndarray  # (2, n_out, 2r)
     transfer: np.ndarray  # (2, 2r, 2r): eigencoordinates of s → of 1 − s
-    jump_hat: np.ndarray  # (2, 2, N+1, 2r): V_{1−s}⁻¹(z_p,s − z_p,1−s) = Σ J₊ e^{iΩt} + J₋ e^{−iΩt}
+    jump_hat: np.ndarray  # (2, N+1, 2r): y(t) = Σ_n J_n e^{iΩ_n t} = V_{1−s}⁻¹ Σ_n Δẑ_n e^{iΩ_n t}
+    partner: np.ndarray  # (2, 2r): index of each eigenvalue's conjugate in the state's own list
     g_hat: np.ndarray  # (2, N+1) particular g (n = 0 static)
     out_hat: np.ndarray  # (2, n_out, N+1) particular outputs incl. the rigid-body part
     w_hat: np.ndarray  # (2, N+1, 2r) particular solution in eigencoordinates
@@ -258,11 +259,12 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         for i, (row, order) in enumerate(spec):
             out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
     transfer = np.array([vinv_all[1 - s] @ vec_all[s] for s in (CLOSED, OPEN)])
-    # z_p(t) is the real part of Σ ẑ_n e^{iΩ_n t}; V⁻¹ is complex, so both phasor senses are kept.
-    jump_hat = np.array([[0.5 * (vinv_all[1 - s] @ dz).T, 0.5 * (vinv_all[1 - s] @ dz.conj()).T]
-                         for s in (CLOSED, OPEN) for dz in [z_hat[s] - z_hat[1 - s]]])
-    return StateSpace(np.array(lam), np.array(g_row), np.array(out_rows), transfer, jump_hat, g_hat,
-                      out_hat, np.array(w_hat), omega_half)
+    # The jump at a switch is V_new⁻¹ Re Σ Δẑ_n e^{iΩ_n t}; V⁻¹'s rows come in conjugate pairs, so
+    # with y = V_new⁻¹ Σ Δẑ_n e^{iΩ_n t}, that is ½(y_j + conj(y_partner(j))): one series.
+    jump_hat = np.array([(vinv_all[1 - s] @ (z_hat[s] - z_hat[1 - s])).T for s in (CLOSED, OPEN)])
+    partner = np.array([[int(np.argmin(np.abs(ev - np.conj(x)))) for x in ev] for ev in lam])
+    return StateSpace(np.array(lam), np.array(g_row), np.array(out_rows), transfer, jump_hat, partner,
+                      g_hat, out_hat, np.array(w_hat), omega_half)
 
 
 def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:
@@ -293,16 +295,17 @@ def _series(coef, omega_half, t):
 
 
 @njit(cache=True)
-def _vector_series(plus, minus, omega_half, t, out):
-    """out = Σ_n plus[n, :] e^{iΩ_n t} + minus[n, :] e^{−iΩ_n t}."""
+def _jump(coef, partner, omega_half, t, work, out):
+    """out_j = ½(y_j + conj(y_partner(j))), y = Σ_n coef[n, :] e^{iΩ_n t} (see StateSpace.jump_hat)."""
     z = complex(math.cos(omega_half * t), math.sin(omega_half * t))
     p = complex(1.0, 0.0)
-    out[:] = 0.0
-    for n in range(plus.shape[0]):
-        q = p.conjugate()
-        for j in range(out.size):
-            out[j] += plus[n, j] * p + minus[n, j] * q
+    work[:] = 0.0
+    for n in range(coef.shape[0]):
+        for j in range(work.size):
+            work[j] += coef[n, j] * p
         p *= z
+    for j in range(out.size):
+        out[j] = 0.5 * (work[j] + work[partner[j]].conjugate())
 
 
 @njit(cache=True)
@@ -383,7 +386,7 @@ def _open_set_terms(s_open, ta, tb, omega_half, n_h):
 
 @njit(cache=True, fastmath=True)
 def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_hat, transfer,
-                  jump_hat, out_rows, out_grid, out_hat, omega_half, eps, switching, record_every,
+                  jump_hat, partner, out_rows, out_grid, out_hat, omega_half, eps, switching, record_every,
                   out_buf, want_lines, bounds, s_open, switch_times, max_switches):
     """One engine cycle of k_steps grid steps from t_start (a cycle boundary).
 
@@ -396,6 +399,7 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
     n = h.size
     work = np.empty(n, np.complex128)
     jump = np.empty(n, np.complex128)
+    scratch = np.empty(n, np.complex128)
     t_int = t_start  # start of the current interval (between switches)
     n_h = out_hat.shape[2] - 1
     if want_lines:
@@ -454,7 +458,7 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
                 _boundary_terms(bounds[state], work, ts, omega_half, 1.0)
                 if state == 1:
                     _open_set_terms(s_open, t_int, ts, omega_half, n_h)
-            _vector_series(jump_hat[state, 0], jump_hat[state, 1], omega_half, ts, jump)
+            _jump(jump_hat[state], partner[state], omega_half, ts, scratch, jump)
             for i in range(n):
                 acc = jump[i]
                 for j in range(n):
@@ -603,7 +607,8 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     h = np.zeros(ss.lam.shape[1], complex)  # start on the closed state's periodic solution
     state = CLOSED
     if switching and g_grid[0, 0] > eps:  # open from the start: carry the state over at t = 0
-        h = ss.jump_hat[CLOSED, 0].sum(axis=0) + ss.jump_hat[CLOSED, 1].sum(axis=0)
+        y = ss.jump_hat[CLOSED].sum(axis=0)
+        h = 0.5 * (y + np.conj(y[ss.partner[CLOSED]]))
         state = OPEN
     n_out = len(OUTPUT_ROWS)
     n_lines = band + 3  # k ≤ band + 2: the fixed frame shifts lines by ±2
@@ -624,7 +629,7 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     while used < fast.max_cycles - 1:  # settle: coarse samples, compared cycle to cycle (§7)
         buf = np.empty((n_out, n_coarse))
         state, n_sw = advance_cycle(state, h, used * cycle_s, dt, k_steps, ss.lam, expo, ss.g_row,
-                                    g_grid, ss.g_hat, ss.transfer, ss.jump_hat, ss.out_rows, out_grid,
+                                    g_grid, ss.g_hat, ss.transfer, ss.jump_hat, ss.partner, ss.out_rows, out_grid,
                                     ss.out_hat, ss.omega_half, eps, switching, record_every, buf, False,
                                     no_bounds, no_open, sw_buf, max_sw)
         _check_switches(n_sw, used * cycle_s)
@@ -648,7 +653,7 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     s_open = np.zeros(2 * n_h + n_lines, complex)
     t0 = used * cycle_s
     state, n_sw = advance_cycle(state, h, t0, dt, k_steps, ss.lam, expo, ss.g_row, g_grid, ss.g_hat,
-                                ss.transfer, ss.jump_hat, ss.out_rows, out_grid, ss.out_hat, ss.omega_half,
+                                ss.transfer, ss.jump_hat, ss.partner, ss.out_rows, out_grid, ss.out_hat, ss.omega_half,
                                 eps, switching, every, buf, True, bounds, s_open, sw_buf, max_sw)
     _check_switches(n_sw, t0)
     switch_times.extend(sw_buf[: min(n_sw, max_sw)])
