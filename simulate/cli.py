@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, SolverError
 
 PROG = "crankcrack"
 # The names of simulate.crack.CRACK_MODELS (kept here so --help does not import scipy).
@@ -680,6 +680,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
+    except SolverError as exc:
+        print(f"{PROG}: solver failed: {exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # `crankcrack … | head`: the reader left; not an error of ours
         sys.stderr.close()
         return 0

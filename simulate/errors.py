@@ -7,3 +7,7 @@ class InputError(ValueError):
     The message is one line that names the offending field and what is allowed; the CLI prints it
     as ``crankcrack: error: <message>`` and exits with status 2.
     """
+
+
+class SolverError(RuntimeError):
+    """A solver that cannot finish (e.g. Zeno-like crack chatter): one line, exit status 1."""

@@ -165,8 +165,10 @@ def reduce_model(mass, stiffness: tuple, damping: tuple, load, switch_vector: np
     coupling = rigid.T @ (d_a @ basis)
     scale = max(float(np.abs(red_d[0]).max()), 1e-300)
     if rigid.size and np.abs(coupling).max() > 1e-8 * scale:
-        raise ValueError("damping couples the rigid-body modes to the elastic ones; the fast solver "
-                         "assumes they are uncoupled (bearing dashpots on the shaft axis)")
+        from .errors import SolverError
+
+        raise SolverError("damping couples the rigid-body modes to the elastic ones; the fast solver "
+                          "assumes they are uncoupled (bearing dashpots on the shaft axis)")
     return ReducedModel(basis, rigid, red_k, red_d, rigid.T @ (d_a @ rigid), int(phi.shape[1]))
 
 
@@ -214,7 +216,10 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         ev, vec = sla.eig(a)
         vinv = np.linalg.inv(vec)
         if not np.all(ev.real < 0):
-            raise ValueError("a reduced crack state is not asymptotically stable (undamped elastic mode)")
+            from .errors import SolverError
+
+            raise SolverError("a reduced crack state is not asymptotically stable (an undamped elastic "
+                              "mode): the fast solver needs damping on every elastic mode")
         b = vinv[:, r:]  # input matrix in eigencoordinates
         fw = b @ f_hat  # (2r, N+1)
         wh = fw / (1j * big_omega[None, :] - ev[:, None])  # periodic particular solution
@@ -556,8 +561,10 @@ def _line_spectra(coef: np.ndarray, omega: float, band: int) -> dict[str, np.nda
 
 
 def _check_switches(n_sw: int, t_cycle: float) -> None:
+    from .errors import SolverError
+
     if n_sw < 0:
-        raise RuntimeError(f"fast solver: more than {MAX_SWITCHES_PER_STEP} crack switches within one "
+        raise SolverError(f"fast solver: more than {MAX_SWITCHES_PER_STEP} crack switches within one "
                            f"step in the cycle from t = {t_cycle:.4g} s (Zeno-like chatter); use "
                            "--solver reference or a larger hysteresis")
 

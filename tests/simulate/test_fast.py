@@ -162,3 +162,14 @@ def test_chattering_web_settles(files):
     assert run.steady and run.switch_times_s.size / run.cycles_simulated > 1000
     ref_scale = run_fast(*files, OperatingPoint(1500.0), None).half_orders["torsion"][1:41].max()
     assert run.half_orders["torsion"][1:41].max() < 2 * ref_scale  # bounded: no energy pumping
+
+
+def test_undamped_system_is_a_clear_solver_error():
+    from simulate.errors import SolverError
+
+    m, k, _, load, g = _bilinear_system()
+    zero = sp.csr_matrix((3, 3))
+    with pytest.raises(SolverError, match="asymptotically stable"):
+        breathing_steady_state(sp.csr_matrix(m), tuple(sp.csr_matrix(x) for x in k), (zero, zero), load, g,
+                               0.0, np.zeros((3, 0)), {"torsion": 0, "axial": 1, "bending_y": 2, "bending_z": 1},
+                               4 * math.pi / load.omega_rad_s, 40, FastSettings(cutoff_hz=1e6))
