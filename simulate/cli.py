@@ -370,16 +370,16 @@ def _plot_spectra(result, path: str, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .runfile import full_spectrum
     from .spectra import CHANNEL_UNITS, ROTATING_CHANNELS
 
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
-    top = result.point.band_half_orders * result.half_order_hz
     excited = result.point.n_harmonics * result.half_order_hz
     for ax, channel in zip(axes.ravel(), ROTATING_CHANNELS):
-        f, amp = full_spectrum(result, channel)
-        keep = (f > 0) & (f <= top)
-        ax.semilogy(f[keep], np.maximum(amp[keep], 1e-12), lw=0.6)
+        # The half-order lines the crack index is made of (for the fast solver these are exact line
+        # integrals; an FFT of its sparser signal samples would alias the >100 kHz ringing).
+        amp = result.half_orders[channel][1:]
+        f = np.arange(1, amp.size + 1) * result.half_order_hz
+        ax.semilogy(f, np.maximum(amp, 1e-12), lw=0.6, marker=".", ms=2)
         ax.axvline(excited, color="tab:red", lw=0.8, ls="--", label=f"excitation band ({excited:.0f} Hz)")
         ax.set_title(f"{channel}  (R_c = {result.crack_index[channel]:.3g})")
         ax.set_xlabel("frequency (Hz)")

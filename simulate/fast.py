@@ -36,7 +36,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
 
-from .spectra import CHANNELS, PAPER_IN_BAND, crack_index, fixed_frame_bending, order_spectrum, steady_state_error
+from .spectra import CHANNELS, PAPER_IN_BAND, crack_index, fixed_frame_bending, steady_state_error
 
 # Output rows: accelerations of the torsion and axial channels, (u, v, a) of the bending node.
 OUTPUT_ROWS = ("torsion_a", "axial_a", "y_u", "y_v", "y_a", "z_u", "z_v", "z_a")

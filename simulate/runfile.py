@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import InputError
 from .simulation import SimulationResult
-from .spectra import CHANNEL_UNITS, CHANNELS, amplitude_spectrum
+from .spectra import CHANNEL_UNITS, CHANNELS
 
 RUN_SCHEMA = "crankcrack.run"
 RUN_SCHEMA_VERSION = 1
@@ -91,10 +91,3 @@ def read_run(path: str | Path) -> h5py.File:
         f.close()
         raise InputError(f"{path}: incomplete run file or unsupported schema version")
     return f
-
-
-def full_spectrum(result: SimulationResult, channel: str) -> tuple[np.ndarray, np.ndarray]:
-    """(frequency in Hz, amplitude) of a channel's whole analysed record."""
-    signal = result.signals[channel]
-    amp = amplitude_spectrum(signal)
-    return np.arange(amp.size) / (signal.size * result.time_step_s), amp

@@ -56,11 +56,17 @@ def bar_beam_modes(case: BarCase, depth_ratio: float, options: CrackModelOptions
         beam2_mass(crack_element_m, sec, rho))
     for el in range(elements_per_half):
         add(mid + 1 + 2 * el, timoshenko3_stiffness(right, sec, e, g), timoshenko3_mass(right, sec, rho))
+    return elastic_modes_and_kinds(k, m, np.tile(np.arange(6), n_nodes), count)
+
+
+def elastic_modes_and_kinds(k: np.ndarray, m: np.ndarray, components: np.ndarray,
+                            count: int) -> tuple[np.ndarray, list[str]]:
+    """Free–free elastic frequencies (Hz) and kinds by kinetic energy, named like the solid's:
+    bending_xy = X–Y (u_Y, θ_Z), bending_xz = X–Z (u_Z, θ_Y), axial, torsion."""
     lam, vec = generalized_eigen(k, m, count + 6)
-    comps = np.tile(np.arange(6), n_nodes)
     freqs, kinds = [], []
     for j in np.flatnonzero(lam > (2 * math.pi) ** 2):
-        en = kinetic_energy_fractions(vec[:, j], m @ vec[:, j], comps)
+        en = kinetic_energy_fractions(vec[:, j], m @ vec[:, j], components)
         groups = {"axial": en["axial"], "torsion": en["torsion"], "bending_xz": en["plane_O"],
                   "bending_xy": en["plane_I"]}
         freqs.append(math.sqrt(lam[j]) / (2 * math.pi))
@@ -110,17 +116,7 @@ def crankshaft_beam_modes(mesh, site, count: int = 12) -> tuple[np.ndarray, list
     model = assemble(mesh, "free", site=site)
     stiffness = model.stiffness_open if model.stiffness_open is not None else model.stiffness
     model = dataclasses.replace(model, stiffness=stiffness)
-    k, m = model.stiffness.toarray(), model.mass.toarray()
-    lam, vec = generalized_eigen(k, m, count + 6)
-    comps = model.dofs.components()
-    freqs, kinds = [], []
-    for j in np.flatnonzero(lam > (2 * math.pi) ** 2):
-        en = kinetic_energy_fractions(vec[:, j], m @ vec[:, j], comps)
-        groups = {"axial": en["axial"], "torsion": en["torsion"], "bending_xz": en["plane_O"],
-                  "bending_xy": en["plane_I"]}
-        freqs.append(math.sqrt(lam[j]) / (2 * math.pi))
-        kinds.append(max(groups, key=groups.get))
-    return np.array(freqs), kinds
+    return elastic_modes_and_kinds(model.stiffness.toarray(), model.mass.toarray(), model.dofs.components(), count)
 
 
 def single_cylinder_crack_site(mesh, depth_ratio: float, options: CrackModelOptions = CrackModelOptions(),

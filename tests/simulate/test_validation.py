@@ -2,6 +2,8 @@
 
 import math
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -70,3 +72,30 @@ def test_one_small_solid_case_with_calculix(tmp_path):
     again, _ = solid_bar_modes(bar.length_m, bar.width_m, bar.thickness_m, 0.4, bar.material,
                                mesh, n_modes=8, workdir=tmp_path)
     assert np.array_equal(again.frequencies_hz, cracked.frequencies_hz)
+
+
+def test_single_cylinder_crack_site_and_solid_slot():
+    """The single-cylinder check's crack: element 5's journal-side end, outer face, toward the pin;
+    the solid's slot has exactly the slot's volume t·w·α and sits where the site says."""
+    pytest.importorskip("gmsh", reason="the gmsh Python package is not installed")
+    from simulate.crankshaft import load_crankshaft
+    from simulate.mesh import build_mesh
+    from simulate.solid import SolidMesh, _crankshaft_with_slot
+    from simulate.validation import single_cylinder_crack_site
+
+    root = Path(__file__).resolve().parents[2]
+    mesh = build_mesh(load_crankshaft(root / "data" / "crankshafts" / "single_cylinder.toml"))
+    site = single_cylinder_crack_site(mesh, 0.3)
+    assert (site.cracked_end, site.mouth_sign, site.lean_sign, site.cracked_node) == ("i", -1, 1, 9)
+    coords, tets, in_body = _crankshaft_with_slot(mesh, site, 0.3, SolidMesh(size_m=0.02), 0.002)
+    p = coords[tets[~in_body][:, :4]]
+    volume = np.abs(np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])).sum() / 6
+    t, w, alpha = 0.3e-3, site.width_m, 0.3 * site.thickness_m
+    assert volume == pytest.approx(t * w * alpha, rel=1e-6)
+    slot = coords[np.unique(tets[~in_body])]
+    web_plane = mesh.coordinates_m[site.cracked_node - 1][0]
+    assert slot[:, 0].min() == pytest.approx(web_plane - site.thickness_m / 2, abs=2e-4)  # outer face
+    r = slot[:, 1]  # radial: the 45° slot's mouth spans t/cos 45° of the face around 25.5 + 2 mm
+    half_mouth = t / 2 / np.cos(np.pi / 4)
+    assert r.min() == pytest.approx(0.0275 - half_mouth, abs=1e-5)
+    assert r.max() == pytest.approx(0.0275 + (alpha + t / 2) * np.sin(np.pi / 4), abs=1e-5)  # the tip face
