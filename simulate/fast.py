@@ -187,7 +187,6 @@ class StateSpace:
     partner: np.ndarray  # (2, 2r): index of each eigenvalue's conjugate in the state's own list
     g_hat: np.ndarray  # (2, N+1) particular g (n = 0 static)
     out_hat: np.ndarray  # (2, n_out, N+1) particular outputs incl. the rigid-body part
-    w_hat: np.ndarray  # (2, N+1, 2r) particular solution in eigencoordinates
     omega_half: float  # Ω_1 = ω/2
 
 
@@ -210,7 +209,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
     g_q = psi.T @ switch_vector if switch_vector is not None else np.zeros(r)
     sel, spec = _output_matrix(psi.shape[0], output_dofs)
     c_q = psi[sel]  # (4, r)
-    lam, g_row, out_rows, w_hat, z_hat, vinv_all, vec_all = [], [], [], [], [], [], []
+    lam, g_row, out_rows, z_hat, vinv_all, vec_all = [], [], [], [], [], []
     for s in (CLOSED, OPEN):
         a = np.block([[np.zeros((r, r)), np.eye(r)], [-reduced.stiffness[s], -reduced.damping[s]]])
         ev, vec = sla.eig(a)
@@ -226,7 +225,6 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         lam.append(ev)
         vinv_all.append(vinv)
         vec_all.append(vec)
-        w_hat.append(wh.T)
         z_hat.append(vec @ wh)  # (2r, N+1) physical reduced state harmonics
         g_row.append(g_q @ vec[:r])
         rows = []
@@ -269,7 +267,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
     jump_hat = np.array([(vinv_all[1 - s] @ (z_hat[s] - z_hat[1 - s])).T for s in (CLOSED, OPEN)])
     partner = np.array([[int(np.argmin(np.abs(ev - np.conj(x)))) for x in ev] for ev in lam])
     return StateSpace(np.array(lam), np.array(g_row), np.array(out_rows), transfer, jump_hat, partner,
-                      g_hat, out_hat, np.array(w_hat), omega_half)
+                      g_hat, out_hat, omega_half)
 
 
 def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:

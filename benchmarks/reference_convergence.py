@@ -1,0 +1,62 @@
+"""Where the reference converges, and where the fast solver sits (issue 5's yardstick, examined).
+
+Runs the reference solver at 5, 2.5, 1.25 and 0.625 µs (10 cycles, 6 discarded) and the fast
+solver at its default and a 2.5 µs switch grid, for one crack, and prints each channel's R_c and
+switches per cycle, and the median / max line error of every run against the finest reference.
+
+    OMP_NUM_THREADS=1 python benchmarks/reference_convergence.py --crack 16:0.4 [--rpm 1500]
+    OMP_NUM_THREADS=1 python benchmarks/reference_convergence.py --crack 7:0.2
+(≈ 4 minutes each on one core.)
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from simulate.assembly import Crack
+from simulate.crankshaft import load_crankshaft
+from simulate.engine import load_engine
+from simulate.fast import FastSettings, run_fast
+from simulate.loads import OperatingPoint
+from simulate.simulation import SolverSettings, run_simulation
+from simulate.spectra import CHANNELS
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--crack", default="16:0.4", metavar="ELEMENT:DEPTH")
+    parser.add_argument("--rpm", type=float, default=1500.0)
+    args = parser.parse_args()
+    element, depth = args.crack.split(":")
+    crack = Crack(int(element), float(depth))
+    crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
+    engine = load_engine(DATA / "engines" / "paper_engine.toml")
+    point = OperatingPoint(args.rpm)
+    runs = {}
+    for dt in (5e-6, 2.5e-6, 1.25e-6, 0.625e-6):
+        runs[f"reference {dt * 1e6:g} µs"] = run_simulation(
+            crank, engine, point, crack, SolverSettings(max_time_step_s=dt, cycles=10, discard_cycles=6))
+    runs["fast"] = run_fast(crank, engine, point, crack)
+    runs["fast, 2.5 µs grid"] = run_fast(crank, engine, point, crack, None, FastSettings(check_step_s=2.5e-6))
+    finest = runs["reference 0.625 µs"]
+    print(f"crack {args.crack}, {args.rpm:g} rpm, 40 harmonics")
+    for name, r in runs.items():
+        cycles = r.cycles_simulated or r.settings.cycles
+        print(f"{name:20s} switches/cycle {r.switch_times_s.size / cycles:8.0f}")
+    for ch in CHANNELS:
+        print(f"R_c {ch:16s} " + "  ".join(f"{name}: {r.crack_index[ch]:.4e}" for name, r in runs.items()))
+    for ch in CHANNELS:
+        t = finest.half_orders[ch][1:]
+        big = t > 1e-3 * t.max()
+        cells = []
+        for name, r in runs.items():
+            err = np.abs(r.half_orders[ch][1:][big] / t[big] - 1)
+            cells.append(f"{name}: {np.median(err):.1e}/{err.max():.1e}")
+        print(f"lines vs finest {ch:16s} (median/max) " + "  ".join(cells))
+
+
+if __name__ == "__main__":
+    main()
