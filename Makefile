@@ -26,6 +26,9 @@ demo: $(STAMP)
 	$(VENV)/bin/crankcrack crack-sweep --crankshaft data/crankshafts/single_cylinder.toml --crack-element 5 --depths 0:0.6:0.1 --plot runs/demo/fig6_single_cylinder.png
 	@echo
 	$(VENV)/bin/crankcrack simulate --crankshaft data/crankshafts/paper_4cyl.toml --rpm 1500 --crack 16:0.2 --out runs/demo/crack16_20pct.h5 --plot runs/demo/crack16_20pct_spectra.png
+	@echo
+	OMP_NUM_THREADS=1 $(VENV)/bin/crankcrack generate data/configs/demo.toml --out runs/demo/demo.h5 --workers 2
+	$(PY) benchmarks/crack_separability.py runs/demo/demo.h5
 	@echo "demo outputs are in runs/demo/"
 
 # CalculiX for the solid-FE check; without it (no root, no network) that one test is skipped.

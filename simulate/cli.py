@@ -584,6 +584,38 @@ def _cmd_validate_crack(args) -> int:
 # ----------------------------------------------------------------------------- entry point
 
 
+# ----------------------------------------------------------------------------- generate
+
+
+def _cmd_generate(args) -> int:
+    from .generate import generate
+    from .protocol import load_config
+
+    config = load_config(args.config)
+    try:
+        summary = generate(config, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                           store_signals=args.store_signals, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; finished chunks are kept — rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    if summary["already_complete"]:
+        print(f"{summary['out']}: already complete ({summary['samples']} samples of this config); nothing to do")
+        return 0
+    rate = summary["simulated_this_run"] / summary["seconds"] * 3600 if summary["seconds"] > 0 else float("nan")
+    print(f"{summary['out']}: {summary['samples']} samples, {summary['ok']} ok, {summary['failed']} failed; "
+          f"{summary['bytes_per_sample'] / 1e3:.1f} kB/sample")
+    if summary["simulated_this_run"]:
+        print(f"this run: {summary['simulated_this_run']} simulations in {summary['seconds']:.1f} s "
+              f"({rate:,.0f} per hour)")
+    for reason, count in sorted(summary["failure_reasons"].items(), key=lambda kv: -kv[1])[:5]:
+        print(f"  failed ×{count}: {reason}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description="Cracked-crankshaft vibration: physics, datasets, "
                      "crack classifier.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -669,6 +701,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="plot frequency drops against depth")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_cmd_validate_crack)
+
+    p = sub.add_parser("generate", help="a spectral dataset from a protocol (HDF5; resumable, deterministic)",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("config", metavar="CONFIG.toml", help="dataset protocol, e.g. data/configs/realistic.toml")
+    p.add_argument("--out", required=True, metavar="FILE.h5", help="dataset file (a killed run resumes into it)")
+    p.add_argument("--workers", type=_positive_int, default=1, help="local worker processes")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the simulations on a Dask distributed cluster (replaces --workers)")
+    p.add_argument("--resume", action="store_true",
+                   help="insist on finishing an interrupted run (rerunning the command also resumes)")
+    p.add_argument("--store-signals", action="store_true", help="also keep each sample's analysed cycle")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(handler=_cmd_generate)
     return parser
 
 

@@ -173,15 +173,30 @@ def closed_cycle_pressure(engine: Engine, crank_radius_m: float, heat_j: float, 
     0.05° grid (the Wiebe rate is smooth except at the end of burn, where it drops to 0).
     Returns (ψ in degrees, p in Pa).
     """
-    psi = _closed_cycle_grid() if psi_deg is None else np.asarray(psi_deg, float)
+    if psi_deg is None:  # the standard grid: its volume terms are computed once per engine
+        psi, v_gamma_1, v_gamma, steps = _standard_grid_volumes(engine, crank_radius_m)
+    else:
+        psi = np.asarray(psi_deg, float)
+        v_gamma_1, v_gamma, steps = _grid_volumes(engine, crank_radius_m, psi)
     gamma, p0 = engine.polytropic_exponent, engine.ambient_pressure_pa
-    vol = cylinder_volume(np.radians(psi), engine, crank_radius_m)
-    integrand = vol ** (gamma - 1.0) * wiebe_rate(psi, start_deg, engine)
-    steps = np.diff(np.radians(psi))
+    integrand = v_gamma_1 * wiebe_rate(psi, start_deg, engine)
     cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1]) * steps)])
     v0 = cylinder_volume(math.radians(psi[0]), engine, crank_radius_m)
-    p = (p0 * v0**gamma + (gamma - 1.0) * heat_j * cumulative) / vol**gamma
+    p = (p0 * v0**gamma + (gamma - 1.0) * heat_j * cumulative) / v_gamma
     return psi, p
+
+
+def _grid_volumes(engine: Engine, crank_radius_m: float, psi: np.ndarray):
+    """V^{γ−1}, V^γ and the steps (rad) on a ψ grid (degrees)."""
+    vol = cylinder_volume(np.radians(psi), engine, crank_radius_m)
+    gamma = engine.polytropic_exponent
+    return vol ** (gamma - 1.0), vol**gamma, np.diff(np.radians(psi))
+
+
+@lru_cache(maxsize=16)
+def _standard_grid_volumes(engine: Engine, crank_radius_m: float):
+    psi = _closed_cycle_grid()
+    return (psi, *_grid_volumes(engine, crank_radius_m, psi))
 
 
 def _peak(psi: np.ndarray, p: np.ndarray) -> tuple[float, float]:
@@ -196,34 +211,49 @@ def _peak(psi: np.ndarray, p: np.ndarray) -> tuple[float, float]:
 
 
 @lru_cache(maxsize=256)
-def calibrate_combustion(engine: Engine, crank_radius_m: float,
-                         peak_pressure_pa: float | None = None) -> tuple[float, float]:
-    """(Q_in [J], ψ_soc [deg]) giving p_max at ψ_pmax (2-D fsolve, parabolic peak; §6.2)."""
+def calibrate_combustion(engine: Engine, crank_radius_m: float, peak_pressure_pa: float | None = None,
+                         peak_angle_deg: float | None = None) -> tuple[float, float]:
+    """(Q_in [J], ψ_soc [deg]) giving p_max at ψ_pmax (2-D fsolve, parabolic peak; §6.2).
+
+    ``peak_pressure_pa`` and ``peak_angle_deg`` override the engine file's (one cylinder's scatter).
+    """
     target_p = engine.peak_pressure_pa if peak_pressure_pa is None else peak_pressure_pa
-    target_psi = engine.peak_pressure_angle_deg
+    target_psi = engine.peak_pressure_angle_deg if peak_angle_deg is None else peak_angle_deg
     psi = _closed_cycle_grid()
-    motored = closed_cycle_pressure(engine, crank_radius_m, 0.0, 0.0, psi)[1]
+    motored = closed_cycle_pressure(engine, crank_radius_m, 0.0, 0.0)[1]
     if target_p <= motored.max():
         raise InputError(f"peak pressure {target_p / 1e6:g} MPa: must exceed the motored peak "
                          f"{motored.max() / 1e6:.3g} MPa")
 
     def residual(x):
         heat, start = x[0] * 1e3, x[1]
-        p_max, psi_max = _peak(psi, closed_cycle_pressure(engine, crank_radius_m, heat, start, psi)[1])
+        p_max, psi_max = _peak(psi, closed_cycle_pressure(engine, crank_radius_m, heat, start)[1])
         return [(p_max - target_p) / 1e6, psi_max - target_psi]
 
-    guess = [1.0, target_psi - 0.65 * engine.burn_duration_deg]
+    # Start where p_max is right for the guessed start of combustion: p_max − p_motored is
+    # nearly proportional to Q_in, so one trial burn of 1 kJ scales the heat (robust at low loads).
+    start0 = target_psi - 0.65 * engine.burn_duration_deg
+    trial = _peak(psi, closed_cycle_pressure(engine, crank_radius_m, 1e3, start0)[1])[0]
+    guess = [(target_p - motored.max()) / (trial - motored.max()), start0]
     solution, info, ok, msg = fsolve(residual, guess, full_output=True, xtol=1e-12)
-    if ok != 1 or max(abs(np.asarray(residual(solution)))) > 1e-6:
+    if ok != 1:  # the parabolic peak makes the residual only piecewise smooth: retry, coarser steps
+        solution, info, ok, msg = fsolve(residual, solution, full_output=True, xtol=1e-12, epsfcn=1e-8)
+    # The peak tolerance of physics.md T6.3 (1e-3 MPa, 0.05°) with margin, whatever fsolve's flag.
+    if max(abs(np.asarray(residual(solution)))) > 1e-6:
         raise InputError(f"combustion calibration failed for peak {target_p / 1e6:g} MPa at "
                          f"{target_psi:g}°: {msg.strip()}")
     return float(solution[0] * 1e3), float(solution[1])
 
 
 def cycle_pressure(engine: Engine, crank_radius_m: float, psi_deg: np.ndarray,
-                   peak_pressure_pa: float | None = None) -> np.ndarray:
-    """p(ψ) over the whole cycle: intake p0, closed cycle, exponential blowdown (§6.2)."""
-    heat, start = calibrate_combustion(engine, crank_radius_m, peak_pressure_pa)
+                   peak_pressure_pa: float | None = None, peak_angle_deg: float | None = None,
+                   motored: bool = False) -> np.ndarray:
+    """p(ψ) over the whole cycle: intake p0, closed cycle, exponential blowdown (§6.2).
+
+    ``motored``: no heat release (a misfiring cylinder), Q_in = 0.
+    """
+    heat, start = (0.0, 0.0) if motored else calibrate_combustion(engine, crank_radius_m, peak_pressure_pa,
+                                                                  peak_angle_deg)
     grid, closed = closed_cycle_pressure(engine, crank_radius_m, heat, start)
     psi = np.asarray(psi_deg, float)
     p0 = engine.ambient_pressure_pa
@@ -250,13 +280,15 @@ class PinForces:
 
 
 def pin_forces(engine: Engine, crank_radius_m: float, speed_rpm: float,
-               peak_pressure_pa: float | None = None, samples: int = CYCLE_SAMPLES) -> PinForces:
-    """F_p, F_r, F_t of one cylinder sampled over 720° (physics.md §6.3)."""
+               peak_pressure_pa: float | None = None, samples: int = CYCLE_SAMPLES,
+               peak_angle_deg: float | None = None, motored: bool = False) -> PinForces:
+    """F_p, F_r, F_t of one cylinder sampled over 720° (physics.md §6.3); the combustion
+    overrides as in :func:`cycle_pressure`."""
     psi = -360.0 + 720.0 * np.arange(samples) / samples
     theta = np.radians(np.mod(psi, 360.0))
     omega = speed_rpm * 2.0 * math.pi / 60.0
     r, length = crank_radius_m, engine.rod_length_m
-    p = cycle_pressure(engine, r, psi, peak_pressure_pa)
+    p = cycle_pressure(engine, r, psi, peak_pressure_pa, peak_angle_deg, motored)
     f_p = (p - engine.ambient_pressure_pa) * engine.piston_area_m2 + \
         engine.reciprocating_mass_kg * piston_acceleration(theta, r, length, omega)
     beta = rod_angle(theta, r, length)

@@ -211,6 +211,10 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
     c_q = psi[sel]  # (4, r)
     lam, g_row, out_rows, z_hat, vinv_all, vec_all = [], [], [], [], [], []
     for s in (CLOSED, OPEN):
+        if s == OPEN and switch_vector is None:  # linear run: the open state is the closed one
+            for values in (lam, vinv_all, vec_all, z_hat, g_row, out_rows):
+                values.append(values[0])
+            break
         a = np.block([[np.zeros((r, r)), np.eye(r)], [-reduced.stiffness[s], -reduced.damping[s]]])
         ev, vec = sla.eig(a)
         vinv = np.linalg.inv(vec)
@@ -579,6 +583,18 @@ class SteadyResponse:
     steady: bool
     steady_errors: np.ndarray  # per output row: RMS change of the last two settling cycles / RMS
     reduced_size: int
+    closed_line_coefficients: np.ndarray | None = None  # the same lines of the closed (linear) state
+
+
+def closed_lines(ss: StateSpace, n_lines: int) -> np.ndarray:
+    """Line coefficients c_k (k < n_lines) of the closed state's periodic response: the crack held
+    shut, i.e. the healthy twin at this operating point (c₀ = ŷ₀, c_k = ŷ_k/2)."""
+    hat = ss.out_hat[CLOSED]
+    lines = np.zeros((hat.shape[0], n_lines), complex)
+    top = min(hat.shape[1] - 1, n_lines - 1)
+    lines[:, : top + 1] = 0.5 * hat[:, : top + 1]
+    lines[:, 0] = hat[:, 0].real
+    return lines
 
 
 def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_vector, hysteresis_relative: float,
@@ -664,7 +680,8 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     switch_times.extend(sw_buf[: min(n_sw, max_sw)])
     used += 1
     return SteadyResponse(_finish_lines(ss, bounds, s_open, cycle_s), buf, t0 + every * dt * np.arange(n_sig),
-                          np.array(switch_times), used, steady, errors, int(reduced.basis.shape[1]))
+                          np.array(switch_times), used, steady, errors, int(reduced.basis.shape[1]),
+                          closed_lines(ss, n_lines))
 
 
 def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSettings = FastSettings()):
@@ -693,6 +710,7 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
                                   channel_errors, modes[0])
     acc = _channel_signals(resp.signals, omega, resp.sample_times_s)
     half = _line_spectra(resp.line_coefficients, omega, point.band_half_orders)
+    closed_half = _line_spectra(resp.closed_line_coefficients, omega, point.band_half_orders)
     in_band = {ch: min(PAPER_IN_BAND + (2 if ch.endswith("_fixed") else 0), point.band_half_orders)
                for ch in CHANNELS}
     errors = dict(zip(CHANNELS, (float(e) for e in resp.steady_errors)))
@@ -705,4 +723,4 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
         crack_index={ch: crack_index(half[ch], in_band[ch]) for ch in CHANNELS},
         steady_state_error=errors, switch_times_s=resp.switch_times_s, rayleigh=run.rayleigh,
         output_nodes=run.output_nodes, solver="fast", cycles_simulated=resp.cycles,
-        reduced_size=resp.reduced_size)
+        reduced_size=resp.reduced_size, closed_half_orders=closed_half)

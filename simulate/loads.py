@@ -21,17 +21,31 @@ PAPER_HARMONICS = 40
 
 
 @dataclass(frozen=True)
+class Cylinder:
+    """One cylinder's combustion where it differs from its neighbours' (scatter, a weak cylinder,
+    a misfire): its own peak pressure and peak angle (None: the operating point's / engine's), or
+    no combustion at all (``misfire``: the motored cycle)."""
+
+    peak_pressure_pa: float | None = None
+    peak_angle_deg: float | None = None
+    misfire: bool = False
+
+
+@dataclass(frozen=True)
 class OperatingPoint:
     """Speed, load and excitation bandwidth of one simulation.
 
     ``harmonics`` is the number of half-orders kept in the load series (the paper keeps 40);
     ``None`` keeps every harmonic up to ``band_half_orders`` (the analysis band).
+    ``cylinders`` (one :class:`Cylinder` per cylinder, in cylinder order) gives each cylinder its
+    own combustion; ``None``: identical cylinders (the paper's setting).
     """
 
     speed_rpm: float
     peak_pressure_pa: float | None = None
     harmonics: int | None = PAPER_HARMONICS
     band_half_orders: int = 240
+    cylinders: tuple[Cylinder, ...] | None = None
 
     def __post_init__(self):
         if not (isinstance(self.speed_rpm, (int, float)) and math.isfinite(self.speed_rpm)
@@ -104,10 +118,21 @@ def engine_load(engine: Engine, model: Model, point: OperatingPoint) -> Harmonic
     omega = point.omega_rad_s
     shaft_throws = throws(model)
     radius = shaft_throws[0].crank_radius_m
-    forces = pin_forces(engine, radius, point.speed_rpm, point.peak_pressure_pa)
     n_h = point.n_harmonics
-    c_r = half_order_coefficients(forces.radial_n, n_h)
-    c_t = half_order_coefficients(forces.tangential_n, n_h)
+    if point.cylinders is not None and len(point.cylinders) != engine.n_cylinders:
+        raise InputError(f"operating point: {len(point.cylinders)} cylinder settings for an engine "
+                         f"with {engine.n_cylinders} cylinders")
+
+    def coefficients(cyl: Cylinder):  # (c_r, c_t) of one cylinder's pin forces (§6.5)
+        peak = point.peak_pressure_pa if cyl.peak_pressure_pa is None else cyl.peak_pressure_pa
+        forces = pin_forces(engine, radius, point.speed_rpm, peak, peak_angle_deg=cyl.peak_angle_deg,
+                            motored=cyl.misfire)
+        return half_order_coefficients(forces.radial_n, n_h), half_order_coefficients(forces.tangential_n, n_h)
+
+    if point.cylinders is None:  # identical cylinders: one pressure cycle serves all
+        per_cylinder = [coefficients(Cylinder())] * engine.n_cylinders
+    else:
+        per_cylinder = [coefficients(c) for c in point.cylinders]
     n = np.arange(1, n_h + 1)
 
     static = np.zeros(model.n_dof)
@@ -117,7 +142,7 @@ def engine_load(engine: Engine, model: Model, point: OperatingPoint) -> Harmonic
         static[dof] += dc
         rows[dof] = rows.get(dof, 0.0) + harmonics
 
-    for throw, tdc in zip(shaft_throws, engine.firing_tdc_deg()):
+    for throw, tdc, (c_r, c_t) in zip(shaft_throws, engine.firing_tdc_deg(), per_cylinder):
         phi = math.radians(throw.angle_deg)
         e_r = np.array([math.cos(phi), math.sin(phi)])  # (Y, Z) of the pin direction
         e_t = np.array([-math.sin(phi), math.cos(phi)])  # X × e_r
@@ -151,7 +176,7 @@ def engine_load(engine: Engine, model: Model, point: OperatingPoint) -> Harmonic
     except KeyError:
         raise InputError(f"engine {engine.name!r}: load.torque_member = {engine.torque_member!r} "
                          f"at {engine.torque_position!r}: no such member position") from None
-    static[dofs.index(torque_node, RX)] -= len(shaft_throws) * radius * c_t[0].real
+    static[dofs.index(torque_node, RX)] -= radius * sum(c_t[0].real for _, c_t in per_cylinder)
 
     load_dofs = np.array(sorted(rows), dtype=int)
     coefficients = np.array([rows[d] for d in load_dofs])

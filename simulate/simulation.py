@@ -71,6 +71,9 @@ class SimulationResult:
     solver: str = "reference"
     cycles_simulated: int | None = None  # engine cycles run (the fast solver stops once steady)
     reduced_size: int | None = None  # fast solver: Ritz vectors (modes + static corrections)
+    # Fast solver: the half-order lines with the crack held shut — the healthy twin at this
+    # operating point (sets a dataset's noise floor without looking at the crack, issue 6).
+    closed_half_orders: dict[str, np.ndarray] | None = None
 
     @property
     def steady(self) -> bool:

@@ -173,3 +173,19 @@ def test_undamped_system_is_a_clear_solver_error():
         breathing_steady_state(sp.csr_matrix(m), tuple(sp.csr_matrix(x) for x in k), (zero, zero), load, g,
                                0.0, np.zeros((3, 0)), {"torsion": 0, "axial": 1, "bending_y": 2, "bending_z": 1},
                                4 * math.pi / load.omega_rad_s, 40, FastSettings(cutoff_hz=1e6))
+
+
+def test_closed_lines_are_the_healthy_twin(files):
+    """The closed-state lines a cracked run reports (the dataset's noise reference, issue 6) are
+    the lines of the same model with the crack at depth 0, and a linear run's own lines."""
+    crank, engine = files
+    point = OperatingPoint(1800.0, harmonics=None, band_half_orders=120)
+    cracked = run_fast(crank, engine, point, Crack(16, 0.3))
+    closed = run_fast(crank, engine, point, Crack(16, 0.0))
+    for ch, lines in closed.half_orders.items():
+        scale = lines.max()
+        assert np.max(np.abs(closed.closed_half_orders[ch] - lines)) < 1e-9 * scale
+        # Two Ritz bases (the cracked run adds the crack dofs' static corrections): equal to the
+        # reduction's accuracy, not to round-off.
+        assert np.max(np.abs(cracked.closed_half_orders[ch] - lines)) < 1e-7 * scale
+        assert np.max(np.abs(cracked.half_orders[ch] - lines)) > 1e-3 * scale  # the crack does act

@@ -78,3 +78,47 @@ def test_operating_point_rejects_bad_speed():
     for rpm in (0.0, -1500.0, float("nan")):
         with pytest.raises(InputError, match="speed_rpm"):
             OperatingPoint(rpm)
+
+
+def test_per_cylinder_combustion(setup):
+    """Cylinder scatter and misfire (issue 6): identical settings reproduce the paper's load, and
+    the total torque of four identical cylinders holds only harmonics n ≡ 0 (mod 4) (T6.5) —
+    which a misfiring cylinder breaks; a misfire is the motored cycle (Q_in = 0)."""
+    from simulate.engine import cycle_pressure, closed_cycle_pressure
+    from simulate.loads import Cylinder
+
+    model, engine = setup
+    base = engine_load(engine, model, OperatingPoint(1500.0, harmonics=80))
+    same = engine_load(engine, model, OperatingPoint(1500.0, harmonics=80, cylinders=(Cylinder(),) * 4))
+    assert np.array_equal(base.coefficients, same.coefficients) and np.array_equal(base.static, same.static)
+    spin = rigid_rotation_x(model)
+
+    def torque_harmonics(load):
+        return np.abs(np.array([spin @ load.harmonic(n) for n in range(1, 81)]))
+
+    t_base = torque_harmonics(base)
+    n = np.arange(1, 81)
+    assert np.max(t_base[n % 4 != 0]) < 1e-9 * np.max(t_base)
+    misfire = engine_load(engine, model, OperatingPoint(
+        1500.0, harmonics=80, cylinders=(Cylinder(misfire=True), Cylinder(), Cylinder(), Cylinder())))
+    t_mis = torque_harmonics(misfire)
+    assert np.max(t_mis[n % 4 != 0]) > 0.05 * np.max(t_mis)
+    assert abs(spin @ misfire.static) < 1e-9 * np.abs(misfire.static).max()  # load torque rebalanced
+    psi = np.linspace(-180.0, 180.0, 721)
+    motored = cycle_pressure(engine, 0.0465, psi, motored=True)
+    assert np.allclose(motored, closed_cycle_pressure(engine, 0.0465, 0.0, 0.0, psi)[1])
+    assert motored.max() == pytest.approx(engine.ambient_pressure_pa * engine.compression_ratio
+                                          ** engine.polytropic_exponent, rel=1e-3)  # T6.2
+    with pytest.raises(InputError, match="cylinder settings"):
+        engine_load(engine, model, OperatingPoint(1500.0, cylinders=(Cylinder(),) * 3))
+
+
+def test_peak_pressure_angle_override_is_calibrated(setup):
+    from simulate.engine import _peak, cycle_pressure
+
+    _, engine = setup
+    psi = np.linspace(-180.0, 180.0, 7201)
+    for peak, angle in ((4.2e6, 12.0), (7.0e6, 16.5), (2.4e6, 14.0)):
+        p = cycle_pressure(engine, 0.0465, psi, peak, angle)
+        p_max, at = _peak(psi, p)
+        assert abs(p_max - peak) < 1e3 and abs(at - angle) < 0.05  # T6.3's tolerances

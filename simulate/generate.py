@@ -1,0 +1,323 @@
+"""Dataset generation: protocol → simulations in fixed chunks → one writer → a checked HDF5 file.
+
+Samples are simulated in fixed chunks of sample indices (``solver.chunk_size`` of the config) by
+a local process pool (``workers``) or a Dask cluster (``scheduler``); this process is the only
+writer. Each sample's random values come from its own stream (:mod:`simulate.protocol`), and the
+linear algebra runs single-threaded, so the file's spectra, labels and params do not depend on the
+number of workers, the scheduler, or interruptions.
+
+Crash safety: every finished chunk is first saved atomically to the journal folder
+``FILE.h5.journal/`` (write to a temporary name, fsync, rename), then written to the HDF5 file,
+which carries ``complete = False`` until the last chunk is in. A run killed at any moment —
+even mid-write, which can leave an HDF5 file unreadable — is resumed by rerunning the same
+command: the HDF5 file is rebuilt from the journal (it is never trusted after a crash), the
+missing chunks are simulated, and the journal is removed once the file is complete.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from .dataset import FAILED, OK, create, fields, mark_complete, signal_samples, write_chunk
+from .errors import InputError, SolverError
+from .protocol import DatasetConfig, SampleDraw, draw_sample, sample_case
+
+JOURNAL_SUFFIX = ".journal"
+_JOURNAL_ID = "config.sha256"
+
+
+# ----------------------------------------------------------------------------- one sample
+
+
+def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
+              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Measurement noise on half-order amplitudes, set by the healthy twin — never by the run itself.
+
+    Per channel, the noise power over the K lines is the healthy twin's line power Σ A_h²/2 over
+    10^(SNR/10), shared equally by the lines. Each line gets complex Gaussian noise n_k
+    (E|n_k|² = 2 P_line) added to its phasor; since n_k is circular, |A_k e^{iφ} + n_k| has the
+    same law for every line phase φ, so the amplitude alone suffices. Returns (noisy lines, RMS
+    noise amplitude per channel). ``lines``/``healthy_lines``: (channels, K).
+    """
+    n_ch, n_k = lines.shape
+    z = rng.standard_normal((2, n_ch, n_k))  # drawn whatever the SNR: streams stay aligned
+    if not math.isfinite(snr_db):
+        return lines, np.zeros(n_ch)
+    power = 0.5 * np.sum(healthy_lines.astype(np.float64) ** 2, axis=1)  # (channels,)
+    per_line = power / 10.0 ** (snr_db / 10.0) / n_k
+    noise = np.sqrt(per_line)[:, None] * (z[0] + 1j * z[1])
+    return np.abs(lines + noise), np.sqrt(2.0 * per_line)
+
+
+def _resample_cycle(signal: np.ndarray, samples: int) -> np.ndarray:
+    """One periodic cycle on ``samples`` equally spaced points (exact Fourier resampling)."""
+    from scipy.signal import resample
+
+    return resample(signal, samples)
+
+
+def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool = False) -> dict:
+    """One sample: its simulation, noisy spectra, labels and params (keys = dataset paths)."""
+    from .fast import run_fast
+
+    n_ch, n_k = len(config.channels), config.half_orders
+    case = sample_case(config, draw)
+    started = time.process_time()
+    status, reason = OK, ""
+    spectra = np.full((n_ch, n_k), np.nan)
+    clean_index = np.full(n_ch, np.nan)
+    signals = np.full((n_ch, signal_samples(config)), np.nan) if store_signals else None
+    cycles = switches = 0
+    healthy = None
+    try:
+        r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, config.fast_settings)
+        cycles, switches = int(r.cycles_simulated), int(r.switch_times_s.size)
+        lines = np.array([r.half_orders[c][1: n_k + 1] for c in config.channels])
+        healthy = np.array([r.closed_half_orders[c][1: n_k + 1] for c in config.channels])
+        if not r.steady:
+            status, reason = FAILED, (f"steady-state check failed after {cycles} cycles "
+                                      f"(tolerance {config.steady_tolerance:g})")
+        elif not (np.all(np.isfinite(lines)) and np.all(np.isfinite(healthy))):
+            status, reason = FAILED, "non-finite spectrum (diverged)"
+        else:
+            spectra = lines
+            clean_index = np.array([r.crack_index[c] for c in config.channels])
+            if store_signals:
+                signals = np.array([_resample_cycle(r.signals[c], signal_samples(config)) for c in config.channels])
+    except (InputError, SolverError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        status, reason = FAILED, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+    noisy, noise_rms = add_noise(spectra, healthy if healthy is not None else spectra, draw.snr_db,
+                                 draw.noise_rng(config.seed))
+    if status != OK:
+        noisy, noise_rms, signals = np.full((n_ch, n_k), np.nan), np.full(n_ch, np.nan), signals
+        if store_signals:
+            signals = np.full((n_ch, signal_samples(config)), np.nan)
+    seed_word = np.random.SeedSequence(config.seed, spawn_key=(draw.index,)).generate_state(1, np.uint64)[0]
+    out = {
+        "spectra": noisy, "labels/crack_present": int(draw.cracked), "labels/depth_ratio": draw.depth_ratio,
+        "labels/crack_element": draw.element if draw.cracked else 0,
+        "labels/web_index": draw.web_index if draw.cracked else -1,
+        "params/rpm": draw.rpm, "params/rpm_measured": draw.rpm_measured,
+        "params/peak_pressure_mpa": draw.peak_pressure_pa / 1e6,
+        "params/cylinder_peak_pressure_mpa": np.array(draw.cylinder_peak_pressure_pa) / 1e6,
+        "params/cylinder_peak_angle_deg": np.array(draw.cylinder_peak_angle_deg),
+        "params/weak_cylinder": draw.weak_cylinder, "params/misfire_cylinder": draw.misfire_cylinder,
+        "params/bearing_stiffness_factor": np.array(draw.bearing_stiffness_factors),
+        "params/damping_factor": draw.damping_factor, "params/dashpot_factor": draw.dashpot_factor,
+        "params/section_factor": np.array(draw.section_factors), "params/snr_db": draw.snr_db,
+        "params/noise_line_rms": noise_rms, "params/twin_element": draw.element,
+        "meta/sample_seed": seed_word, "meta/status": status, "meta/failure_reason": reason,
+        "meta/cycles": cycles, "meta/switches": switches,
+        "meta/cpu_seconds": time.process_time() - started, "meta/crack_index_clean": clean_index,
+    }
+    if store_signals:
+        out["signals"] = signals
+    return out
+
+
+def simulate_chunk(config: DatasetConfig, number: int, store_signals: bool = False) -> tuple[int, dict]:
+    """Every sample of chunk ``number``, stacked per dataset path (runs in a worker)."""
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS thread: results must not depend on the worker's thread count (bit-identity).
+    with threadpool_limits(1):
+        rows = [simulate_sample(config, draw_sample(config, i), store_signals) for i in config.chunk(number)]
+    dtypes = {f.path: f.dtype for f in fields(config, store_signals)}
+    stacked = {}
+    for key in rows[0]:
+        values = [r[key] for r in rows]
+        if key == "meta/failure_reason":
+            stacked[key] = np.array(values, dtype=object)
+        else:
+            stacked[key] = np.array(values).astype(dtypes[key])
+    return number, stacked
+
+
+# ----------------------------------------------------------------------------- journal
+
+
+def journal_path(out: Path) -> Path:
+    return out.with_name(out.name + JOURNAL_SUFFIX)
+
+
+def _chunk_file(journal: Path, number: int) -> Path:
+    return journal / f"chunk_{number:07d}.npz"
+
+
+def _save_chunk(journal: Path, number: int, arrays: dict) -> None:
+    final = _chunk_file(journal, number)
+    tmp = journal / f".{final.name}.tmp"
+    payload = {k.replace("/", "."): (v.astype(str) if v.dtype == object else v) for k, v in arrays.items()}
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **payload)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, final)
+
+
+def _load_chunk(path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as z:
+        out = {k.replace(".", "/"): z[k] for k in z.files}
+    if "meta/failure_reason" in out:
+        out["meta/failure_reason"] = out["meta/failure_reason"].astype(object)
+    return out
+
+
+def _journal_chunks(journal: Path, config: DatasetConfig) -> dict[int, Path]:
+    found = {}
+    for p in journal.glob("chunk_*.npz"):
+        try:
+            number = int(p.stem.split("_")[1])
+        except ValueError:
+            continue
+        if 0 <= number < config.n_chunks:
+            found[number] = p
+    return found
+
+
+# ----------------------------------------------------------------------------- runs
+
+
+def _executor_results(config: DatasetConfig, todo: list[int], workers: int, scheduler: str | None,
+                      store_signals: bool):
+    """Yield (chunk number, arrays) as chunks finish; at most two chunks per worker in flight."""
+    if scheduler:
+        try:
+            from distributed import Client, as_completed
+        except ImportError:  # pragma: no cover - distributed is a dependency
+            raise InputError("--scheduler needs the 'distributed' package (pip install distributed)") from None
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        with client:
+            slots = max(1, 2 * sum(client.nthreads().values()))
+            futures = [client.submit(simulate_chunk, config, n, store_signals, pure=False) for n in todo[:slots]]
+            pending = iter(todo[slots:])
+            stream = as_completed(futures)
+            for fut in stream:
+                yield fut.result()
+                fut.release()
+                nxt = next(pending, None)
+                if nxt is not None:
+                    stream.add(client.submit(simulate_chunk, config, nxt, store_signals, pure=False))
+        return
+    if workers == 1:
+        for n in todo:
+            yield simulate_chunk(config, n, store_signals)
+        return
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        pending = iter(todo)
+        running = {pool.submit(simulate_chunk, config, n, store_signals) for n in
+                   (next(pending) for _ in range(min(2 * workers, len(todo))))}
+        while running:
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
+                nxt = next(pending, None)
+                if nxt is not None:
+                    running.add(pool.submit(simulate_chunk, config, nxt, store_signals))
+
+
+def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
+             resume: bool = False, store_signals: bool = False, progress: bool = True) -> dict:
+    """Make (or finish) the dataset file ``out``; returns a summary (see the module docstring)."""
+    import h5py
+    from tqdm import tqdm
+
+    out = Path(out)
+    if workers < 1:
+        raise InputError(f"--workers {workers}: must be ≥ 1")
+    if not out.parent.is_dir():
+        raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    journal = journal_path(out)
+    identity = f"{config.digest} signals={int(store_signals)}\n"
+    if journal.is_dir():  # an unfinished run: it must be this one
+        found = (journal / _JOURNAL_ID).read_text() if (journal / _JOURNAL_ID).is_file() else ""
+        if found != identity:
+            raise InputError(f"{journal}: an unfinished run of another config (or --store-signals setting) "
+                             "is there; finish it with its own command, or delete the folder")
+    elif out.exists():
+        from .dataset import open_dataset
+
+        f = open_dataset(out, allow_incomplete=True)  # foreign or damaged: one clear line
+        try:
+            same = f.attrs.get("config_sha256") == config.digest and bool(f.attrs.get("store_signals")) == store_signals
+            complete = bool(f.attrs.get("complete"))
+        finally:
+            f.close()
+        if complete and same:
+            return {**_summary(out, config, 0.0, 0), "already_complete": True}
+        raise InputError(f"--out {out}: exists ({'complete, another config' if complete else 'unfinished, without journal'}); "
+                         "choose another file or delete it")
+    elif resume:
+        raise InputError(f"--resume: nothing to resume at {out} (no file, no journal)")
+    else:
+        journal.mkdir()
+        (journal / _JOURNAL_ID).write_text(identity)
+
+    saved = _journal_chunks(journal, config)
+    # The HDF5 file is rebuilt from the journal: after a crash it may be damaged anywhere.
+    tmp = out.with_name(f".{out.name}.building")
+    create(tmp, config, store_signals)
+    with h5py.File(tmp, "r+") as f:
+        for number, path in sorted(saved.items()):
+            try:
+                write_chunk(f, config, number, _load_chunk(path))
+            except (OSError, ValueError, KeyError):  # a chunk file cut short by the crash: redo it
+                path.unlink(missing_ok=True)
+                del saved[number]
+    os.replace(tmp, out)
+
+    todo = [n for n in range(config.n_chunks) if n not in saved]
+    done_samples = sum(len(config.chunk(n)) for n in saved)
+    started = time.perf_counter()
+    failures: Counter = Counter()
+    bar = tqdm(total=config.samples, initial=done_samples, unit="sim", desc=f"generate {out.name}",
+               file=sys.stderr, disable=not progress, smoothing=0.05, mininterval=1.0)
+    try:
+        with h5py.File(out, "r+") as f:
+            for number, arrays in _executor_results(config, todo, workers, scheduler, store_signals):
+                _save_chunk(journal, number, arrays)
+                write_chunk(f, config, number, arrays)
+                failed = arrays["meta/status"] == FAILED
+                failures.update(str(r).split(":")[0] for r in arrays["meta/failure_reason"][failed])
+                bar.update(len(config.chunk(number)))
+                if failures:
+                    bar.set_postfix(failed=sum(failures.values()))
+            if not np.all(f["meta/chunk_done"][:]):
+                raise RuntimeError("internal error: chunks missing after the run")
+            mark_complete(f)
+        with open(out, "rb") as fh:
+            os.fsync(fh.fileno())
+        shutil.rmtree(journal)
+    finally:
+        bar.close()
+    return _summary(out, config, time.perf_counter() - started, config.samples - done_samples)
+
+
+def _summary(out: Path, config: DatasetConfig, seconds: float, simulated: int) -> dict:
+    import h5py
+
+    with h5py.File(out, "r") as f:
+        status = f["meta/status"][:]
+        reasons = f["meta/failure_reason"][:]
+    failed = status == FAILED
+    return {
+        "out": str(out), "samples": int(config.samples), "ok": int(np.count_nonzero(status == OK)),
+        "failed": int(np.count_nonzero(failed)),
+        "failure_reasons": dict(Counter(r.decode() if isinstance(r, bytes) else str(r) for r in reasons[failed])),
+        "seconds": seconds, "simulated_this_run": simulated,
+        "bytes": out.stat().st_size, "bytes_per_sample": out.stat().st_size / config.samples,
+        "already_complete": False,
+    }

@@ -1,0 +1,239 @@
+"""Dataset generation (simulate/generate.py, dataset.py): determinism across workers, schedulers and
+a SIGKILL + resume; refusal of bad files; the noise model."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from simulate.cli import main
+from simulate.dataset import FAILED, OK, open_dataset, read
+from simulate.errors import InputError
+from simulate.generate import add_noise, generate, journal_path
+from simulate.protocol import load_config
+
+ROOT = Path(__file__).resolve().parents[2]
+SMOKE = ROOT / "data" / "configs" / "smoke.toml"
+COMPARED = ("spectra", "labels", "params")  # bit-identical contract (meta holds CPU times)
+
+
+def contents(path) -> dict:
+    out = {}
+    with h5py.File(path, "r") as f:
+        def take(name, obj):
+            if isinstance(obj, h5py.Dataset) and name.split("/")[0] in COMPARED:
+                out[name] = obj[()]
+        f.visititems(take)
+        out["meta/status"] = f["meta/status"][()]
+        out["meta/failure_reason"] = f["meta/failure_reason"][()]
+    return out
+
+
+def assert_identical(a: dict, b: dict):
+    assert a.keys() == b.keys()
+    for key in a:
+        x, y = a[key], b[key]
+        if x.dtype.kind == "f":
+            assert x.tobytes() == y.tobytes(), key  # bit for bit, NaNs included
+        else:
+            assert np.array_equal(x, y), key
+
+
+@pytest.fixture(scope="module")
+def smoke_config():
+    return load_config(SMOKE)
+
+
+@pytest.fixture(scope="module")
+def serial_run(smoke_config, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial") / "smoke.h5"
+    summary = generate(smoke_config, out, workers=1, progress=False)
+    return out, summary
+
+
+def test_smoke_file_is_complete_and_self_describing(serial_run, smoke_config):
+    out, summary = serial_run
+    assert summary["ok"] + summary["failed"] == smoke_config.samples and summary["ok"] >= 10
+    assert not journal_path(out).exists()  # removed once complete
+    with open_dataset(out) as f:
+        n, k = smoke_config.samples, smoke_config.half_orders
+        assert f["spectra"].shape == (n, len(smoke_config.channels), k)
+        assert f["spectra"].dtype == np.float32 and f["spectra"].fletcher32
+        assert f["spectra"].compression == "gzip" and f["spectra"].shuffle
+        assert f["spectra"].dims[2][0].name == "/axes/half_order"
+        assert list(f["axes/half_order"][[0, -1]]) == [1, k]
+        assert f.attrs["config_toml"] == SMOKE.read_text()
+        assert f["params/rpm"].attrs["units"] == "rev/min"
+        status = f["meta/status"][:]
+        ok = status == OK
+        cracked = f["labels/crack_present"][:] == 1
+        depth = f["labels/depth_ratio"][:]
+        assert np.all(depth[~cracked] == 0) and np.all((depth[cracked] >= 0.05) & (depth[cracked] <= 0.5))
+        assert set(f["labels/crack_element"][cracked]) <= {16, 23}
+        assert np.all(f["labels/web_index"][~cracked] == -1)
+        spectra = f["spectra"][:]
+        assert np.all(np.isfinite(spectra[ok])) and np.all(np.isnan(spectra[status == FAILED]))
+        # Healthy and cracked samples both come from the crack-element mesh (no discretisation leak).
+        assert set(f["params/twin_element"][:]) <= {16, 23}
+        snr = f["params/snr_db"][:]
+        assert np.all((snr >= 20) & (snr <= 40))
+
+
+def test_same_file_with_two_workers(serial_run, smoke_config, tmp_path):
+    out = tmp_path / "two.h5"
+    generate(smoke_config, out, workers=2, progress=False)
+    assert_identical(contents(serial_run[0]), contents(out))
+
+
+def test_same_file_on_a_dask_local_cluster(serial_run, smoke_config, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        out = tmp_path / "dask.h5"
+        generate(smoke_config, out, scheduler=cluster.scheduler_address, progress=False)
+    assert_identical(contents(serial_run[0]), contents(out))
+
+
+def test_sigkill_mid_run_then_rerun_completes_the_same_file(serial_run, tmp_path):
+    out = tmp_path / "killed.h5"
+    cmd = [sys.executable, "-m", "simulate.cli", "generate", str(SMOKE), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    journal = journal_path(out)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if journal.is_dir() and any(journal.glob("chunk_*.npz")):
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, proc.stderr.read().decode()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    # What the kill left is marked unfinished and refused by readers.
+    with pytest.raises(InputError, match="incomplete dataset"):
+        open_dataset(out).close()
+    open_dataset(out, allow_incomplete=True).close()
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert not journal.exists()
+    assert_identical(contents(serial_run[0]), contents(out))
+    # Finished: a rerun has nothing to do; --resume of a missing run is a clear error.
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0 and "already complete" in again.stdout
+
+
+def test_resume_rebuilds_a_damaged_file_from_the_journal(serial_run, smoke_config, tmp_path, monkeypatch):
+    import simulate.generate as gen
+
+    out = tmp_path / "crash.h5"
+    real = gen.simulate_chunk
+    calls = []
+
+    def crash_after_one(config, number, store_signals=False):
+        if calls:
+            raise KeyboardInterrupt  # the run dies after its first chunk
+        calls.append(number)
+        return real(config, number, store_signals)
+
+    monkeypatch.setattr(gen, "simulate_chunk", crash_after_one)
+    with pytest.raises(KeyboardInterrupt):
+        generate(smoke_config, out, progress=False)
+    monkeypatch.setattr(gen, "simulate_chunk", real)
+    out.write_bytes(b"\0" * 100)  # the HDF5 file is wrecked; the journal is not
+    summary = generate(smoke_config, out, resume=True, progress=False)
+    assert summary["simulated_this_run"] == smoke_config.samples - smoke_config.chunk_size
+    assert_identical(contents(serial_run[0]), contents(out))
+
+
+def test_resume_refuses_another_config(serial_run, tmp_path):
+    cfg = tmp_path / "other.toml"
+    cfg.write_text(SMOKE.read_text().replace("seed = 7", "seed = 8").replace(
+        '"../crankshafts/', f'"{ROOT}/data/crankshafts/'))
+    out = tmp_path / "x.h5"
+    journal_path(out).mkdir()
+    (journal_path(out) / "config.sha256").write_text("something else\n")
+    with pytest.raises(InputError, match="another config"):
+        generate(load_config(cfg), out, progress=False)
+    with pytest.raises(InputError, match="nothing to resume"):
+        generate(load_config(cfg), tmp_path / "none.h5", resume=True, progress=False)
+    with pytest.raises(InputError, match="exists"):  # a complete file of another protocol
+        import shutil
+
+        shutil.copy(serial_run[0], tmp_path / "taken.h5")
+        generate(load_config(cfg), tmp_path / "taken.h5", progress=False)
+
+
+# ----------------------------------------------------------------------------- bad files
+
+
+def test_reader_refuses_foreign_damaged_and_corrupted_files(serial_run, tmp_path):
+    text = tmp_path / "notes.h5"
+    text.write_text("not hdf5")
+    with pytest.raises(InputError, match="not a readable HDF5 file"):
+        open_dataset(text)
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f["spectra"] = np.zeros(3)
+    with pytest.raises(InputError, match="not a crankcrack dataset"):
+        open_dataset(foreign)
+    with pytest.raises(InputError, match="no such dataset file"):
+        open_dataset(tmp_path / "missing.h5")
+    newer = tmp_path / "newer.h5"
+    newer.write_bytes(serial_run[0].read_bytes())
+    with h5py.File(newer, "r+") as f:
+        f.attrs["schema_version"] = 99
+    with pytest.raises(InputError, match="schema version 99"):
+        open_dataset(newer)
+    # Flip bytes inside the compressed spectra: the checksum turns it into a clear error.
+    corrupt = tmp_path / "corrupt.h5"
+    data = bytearray(serial_run[0].read_bytes())
+    with h5py.File(serial_run[0], "r") as f:
+        offset = f["spectra"].id.get_chunk_info(0).byte_offset
+    for i in range(offset + 20, offset + 60):
+        data[i] ^= 0xFF
+    corrupt.write_bytes(bytes(data))
+    with open_dataset(corrupt) as f:
+        with pytest.raises(InputError, match="corrupted data in 'spectra'"):
+            read(f, "spectra")
+
+
+def test_generate_cli_errors_are_one_line(tmp_path, capsys):
+    bad = tmp_path / "typo.toml"
+    bad.write_text(SMOKE.read_text().replace("rpm_jitter", "rpm_jiter").replace(
+        '"../crankshafts/', f'"{ROOT}/data/crankshafts/'))
+    assert main(["generate", str(bad), "--out", str(tmp_path / "a.h5")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "rpm_jiter" in err and "unknown key" in err
+    assert main(["generate", str(SMOKE), "--out", str(tmp_path / "nodir" / "a.h5")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f["x"] = 1
+    assert main(["generate", str(SMOKE), "--out", str(foreign)]) == 2
+    assert "not a crankcrack dataset" in capsys.readouterr().err
+    assert not journal_path(foreign).exists()
+
+
+# ----------------------------------------------------------------------------- noise
+
+
+def test_noise_power_follows_the_healthy_twin_not_the_run():
+    rng = np.random.default_rng(0)
+    healthy = np.abs(rng.standard_normal((2, 400))) + 0.1
+    cracked = healthy * 3.0  # a run with much more energy than its healthy twin
+    snr = 25.0
+    trials = []
+    for i in range(200):
+        noisy, rms = add_noise(np.zeros_like(healthy), healthy, snr, np.random.default_rng(i))
+        trials.append(0.5 * np.sum(noisy**2, axis=1))  # noise power alone
+        _, rms_cracked = add_noise(cracked, healthy, snr, np.random.default_rng(i))
+        assert np.array_equal(rms, rms_cracked)
+    expected = 0.5 * np.sum(healthy**2, axis=1) / 10 ** (snr / 10)
+    assert np.allclose(np.mean(trials, axis=0), expected, rtol=0.02)
+    same, zero = add_noise(healthy, healthy, math.nan, np.random.default_rng(1))
+    assert np.array_equal(same, healthy) and np.all(zero == 0)

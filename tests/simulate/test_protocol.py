@@ -1,0 +1,101 @@
+"""Dataset protocols (simulate/protocol.py): validation of every key, the shipped configs, draws."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from simulate.errors import InputError
+from simulate.protocol import crack_webs, draw_sample, load_config, sample_case
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "data" / "configs"
+SMOKE = (CONFIGS / "smoke.toml").read_text()
+
+
+def write(tmp_path, text):
+    p = tmp_path / "c.toml"
+    p.write_text(text.replace('"../crankshafts/', f'"{ROOT}/data/crankshafts/'))
+    return p
+
+
+@pytest.mark.parametrize("name", ["paper", "realistic", "realistic_shifted", "smoke", "demo"])
+def test_shipped_configs_load(name):
+    c = load_config(CONFIGS / f"{name}.toml")
+    assert c.samples >= 1 and c.webs
+    if name.startswith("realistic"):
+        assert c.harmonics is None and c.snr_db_range == (20.0, 40.0)  # no truncation artefact
+        assert c.webs == (5, 7, 14, 16, 23, 25, 32, 34)
+    if name == "paper":
+        assert c.harmonics == 40 and c.snr_db_range is None and c.pressure_scatter == 0
+
+
+def test_pin_and_journal_side_webs():
+    c = load_config(CONFIGS / "smoke.toml").crankshaft
+    pin, journal = crack_webs(c, "pin_side"), crack_webs(c, "journal_side")
+    assert pin == (5, 7, 14, 16, 23, 25, 32, 34)  # physics.md D5: element 16 at the pin end
+    assert journal == (3, 9, 12, 18, 21, 27, 30, 36)
+    assert sorted(crack_webs(c, "all")) == sorted(pin + journal)
+
+
+@pytest.mark.parametrize("old,new,message", [
+    ("rpm_jitter", "rpm_jiter", "rpm_jiter: unknown key"),
+    ("seed = 7", "seed = -1", "seed = -1: must be ≥ 0"),
+    ("seed = 7", "", "seed: missing"),
+    ("depth = [0.05, 0.5]", "depth = [0.05, 1.2]", "crack.depth"),
+    ("depth = [0.05, 0.5]", "depth = [0.5, 0.05]", "low ≤ high"),
+    ("webs = [16, 23]", "webs = [16, 17]", "crack.webs"),
+    ("webs = [16, 23]", 'webs = "pin"', "crack.webs"),
+    ("rpm = [1200.0, 2400.0]", "rpm = [-100.0, 2400.0]", "operating.rpm"),
+    ("rpm = [1200.0, 2400.0]", 'rpm = [1200.0, "fast"]', "operating.rpm"),
+    ('harmonics = "all"', "harmonics = 100", "must be ≤ spectra.half_orders = 80"),
+    ('harmonics = "all"', "harmonics = 0", "operating.harmonics"),
+    ("half_orders = 80", "half_orders = 0", "spectra.half_orders"),
+    ("snr_db = [20.0, 40.0]", "snr_db = [20.0, nan]", "noise.snr_db"),
+    ("peak_pressure_mpa = [4.0, 7.0]", "peak_pressure_mpa = [1.0, 7.0]", "motored peak"),
+    ("[tolerances]", "[tolerance]", "tolerance: unknown key"),
+    ("section = 0.02", "section = 0.5", "tolerances.section"),
+    ("healthy_fraction = 0.3", "healthy_fraction = 1.3", "crack.healthy_fraction"),
+    ("chunk_size = 4", "chunk_size = 0", "solver.chunk_size"),
+])
+def test_bad_config_is_one_line_naming_the_key(tmp_path, old, new, message):
+    assert old in SMOKE
+    with pytest.raises(InputError) as info:
+        load_config(write(tmp_path, SMOKE.replace(old, new)))
+    text = str(info.value)
+    assert message in text and "\n" not in text
+
+
+def test_channel_typo_and_missing_crankshaft(tmp_path):
+    with pytest.raises(InputError, match="spectra.channels"):
+        load_config(write(tmp_path, SMOKE.replace("half_orders = 80", 'half_orders = 80\nchannels = ["torsoin"]')))
+    with pytest.raises(InputError, match="cannot read crankshaft file"):
+        load_config(write(tmp_path, SMOKE.replace("paper_4cyl.toml", "nope.toml")))
+    with pytest.raises(InputError, match="not valid TOML"):
+        load_config(write(tmp_path, SMOKE + "\n[[[\n"))
+
+
+def test_draws_are_per_sample_streams_within_their_ranges():
+    c = load_config(CONFIGS / "realistic.toml")
+    a = [draw_sample(c, i) for i in (5, 900, 17)]
+    b = [draw_sample(c, i) for i in (17, 5, 900)]
+    assert a[0] == b[1] and a[1] == b[2] and a[2] == b[0]  # order of drawing does not matter
+    draws = [draw_sample(c, i) for i in range(600)]
+    healthy = np.mean([not d.cracked for d in draws])
+    assert abs(healthy - c.healthy_fraction) < 4 * math.sqrt(0.3 * 0.7 / 600)
+    for d in draws:
+        assert c.rpm_range[0] <= d.rpm <= c.rpm_range[1]
+        assert abs(d.rpm_measured / d.rpm - 1) <= c.rpm_jitter
+        assert (d.depth_ratio == 0) != d.cracked and (not d.cracked or 0.02 <= d.depth_ratio <= 0.5)
+        assert d.element == c.webs[d.web_index]
+        assert all(abs(f - 1) <= 0.2 for f in d.bearing_stiffness_factors)
+        assert all(abs(f - 1) <= 0.02 for row in d.section_factors for f in row)
+        assert 20 <= d.snr_db <= 40
+    assert {d.web_index for d in draws} == set(range(8))
+    misfires = np.mean([d.misfire_cylinder > 0 for d in draws])
+    assert 0.005 < misfires < 0.07
+    case = sample_case(c, draws[0])
+    assert case.crack.element == draws[0].element and case.point.harmonics is None
+    assert case.point.cylinders is not None and len(case.point.cylinders) == 4
+    assert case.settings.hysteresis_relative == 1e-3
