@@ -29,6 +29,9 @@ demo: $(STAMP)
 	@echo
 	OMP_NUM_THREADS=1 $(VENV)/bin/crankcrack generate data/configs/demo.toml --out runs/demo/demo.h5 --workers 2
 	$(PY) benchmarks/crack_separability.py runs/demo/demo.h5
+	@echo
+	$(VENV)/bin/crankcrack train --data runs/demo/demo.h5 --out runs/demo/model --config data/configs/train_default.toml
+	$(VENV)/bin/crankcrack evaluate --model runs/demo/model/model.pt --data runs/demo/demo.h5 --out runs/demo/eval
 	@echo "demo outputs are in runs/demo/"
 
 # CalculiX for the solid-FE check; without it (no root, no network) that one test is skipped.

@@ -592,6 +592,10 @@ def _cmd_generate(args) -> int:
     from .protocol import load_config
 
     config = load_config(args.config)
+    if args.samples is not None:  # the first N samples of the protocol (sample i does not depend on N)
+        import dataclasses
+
+        config = dataclasses.replace(config, samples=args.samples)
     try:
         summary = generate(config, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                            store_signals=args.store_signals, progress=not args.quiet)
@@ -613,6 +617,54 @@ def _cmd_generate(args) -> int:
               f"({rate:,.0f} per hour)")
     for reason, count in sorted(summary["failure_reasons"].items(), key=lambda kv: -kv[1])[:5]:
         print(f"  failed ×{count}: {reason}")
+    return 0
+
+
+# ----------------------------------------------------------------------------- learn: train, evaluate, diagnose
+
+
+def _cmd_train(args) -> int:
+    from learn.train import load_train_config, train
+
+    cfg = load_train_config(args.config, epochs=args.epochs, seed=args.seed)
+    summary = train(args.data, args.out, cfg, progress=not args.quiet)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{summary['model']}: best epoch {summary['best_epoch']} of {summary['epochs_run']}, validation loss "
+              f"{summary['val_loss']:.4f}; {summary['train']}/{summary['validation']}/{summary['test']} train/validation/"
+              f"test simulations; {summary['seconds']:.0f} s")
+    return 0
+
+
+def _cmd_evaluate(args) -> int:
+    from learn.evaluate import evaluate
+
+    m = evaluate(args.model, args.data, args.out, resamples=args.resamples, progress=not args.quiet)
+    if args.json:
+        print(json.dumps(m))
+        return 0
+    keys = ("presence_auc", "presence_auc_depth_ge_10pct", "pod_a90_95_pct", "depth_mae_pct",
+            "location_top1_depth_ge_20pct", "ece", "depth_interval_coverage_90")
+    print(f"{'method':<18}" + "".join(f"{k.replace('presence_', '').replace('_depth', '')[:16]:>18}" for k in keys))
+    rows = {"model": m["model"], **m["baselines"]}
+    for name, vals in rows.items():
+        print(f"{name:<18}" + "".join(f"{'—' if vals[k] is None else format(vals[k], '.3f'):>18}" for k in keys))
+    print(f"written: {Path(args.out) / 'metrics.json'} and figures")
+    return 0
+
+
+def _cmd_diagnose(args) -> int:
+    from learn.diagnose import diagnose
+
+    d = diagnose(args.model, args.signal, args.rpm)
+    if args.json:
+        print(json.dumps(d))
+        return 0
+    lo, hi = d["depth_interval_90"]
+    print(f"crack probability {d['presence_probability']:.3f}; depth a/h {d['depth_ratio']:.3f} "
+          f"(90% interval {lo:.3f}–{hi:.3f}); most likely webs: "
+          + ", ".join(f"{w['element']} ({w['probability']:.2f})" for w in d["webs"]))
     return 0
 
 
@@ -712,9 +764,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="insist on finishing an interrupted run (rerunning the command also resumes)")
     p.add_argument("--store-signals", action="store_true", help="also keep each sample's analysed cycle")
+    p.add_argument("--samples", type=_positive_int, metavar="N",
+                   help="only the protocol's first N samples (identical to those of the full run)")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_generate)
+
+    p = sub.add_parser("train", help="train the crack classifier on a dataset file",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--data", required=True, metavar="FILE.h5", help="a complete `crankcrack generate` file")
+    p.add_argument("--out", required=True, metavar="RUN_DIR", help="folder for model.pt, split.npz, history.json")
+    p.add_argument("--config", metavar="TOML", help="training settings (learn/train.py: TrainConfig)")
+    p.add_argument("--epochs", type=_positive_int, help="override the config's epochs")
+    p.add_argument("--seed", type=int, help="override the config's seed (split, initialisation, batches)")
+    p.add_argument("--quiet", action="store_true", help="no per-epoch progress on stderr")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(handler=_cmd_train)
+
+    p = sub.add_parser("evaluate", help="score a model and the baselines on held-out simulations",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--model", required=True, metavar="RUN_DIR/model.pt")
+    p.add_argument("--data", required=True, metavar="TEST.h5",
+                   help="test file (the training file itself: only its test split is scored)")
+    p.add_argument("--out", required=True, metavar="EVAL_DIR", help="folder for metrics.json and figures")
+    p.add_argument("--resamples", type=_positive_int, default=200, help="bootstrap resamples for the 95% intervals")
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--json", action="store_true", help="print metrics.json on stdout")
+    p.set_defaults(handler=_cmd_evaluate)
+
+    p = sub.add_parser("diagnose", help="crack probability, depth and web from a measured signal",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--model", required=True, metavar="RUN_DIR/model.pt")
+    p.add_argument("--signal", required=True, metavar="FILE",
+                   help="NPZ (one array per channel + sample_rate_hz) or CSV (time_s + one column per channel)")
+    p.add_argument("--rpm", required=True, type=_float, help="engine speed during the record")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=_cmd_diagnose)
     return parser
 
 

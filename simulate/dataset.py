@@ -93,7 +93,7 @@ def fields(config: DatasetConfig, store_signals: bool) -> list[Field]:
     ]
     if store_signals:
         out.append(Field("signals", np.float32, (n_ch, signal_samples(config)), "channel units",
-                         "clean analysed cycle, resampled to S points per engine cycle", np.nan))
+                         "clean analysed cycle from its lines k ≤ K (an ideal anti-aliased record), S = 8K points", np.nan))
     return out
 
 

@@ -536,17 +536,12 @@ def _finish_lines(ss: StateSpace, bounds: np.ndarray, s_open: np.ndarray, cycle_
     return lines / cycle_s
 
 
-def _line_spectra(coef: np.ndarray, omega: float, band: int) -> dict[str, np.ndarray]:
-    """Half-order amplitudes A(k), k = 0..band, of every channel from the complex line coefficients
-    c_k = (1/T)∫ y e^{−iΩ_k t} dt of the OUTPUT_ROWS (k = 0..band + 2); A₀ = |c₀|, A_k = 2|c_k|.
+def line_phasors(coef: np.ndarray, omega: float, band: int) -> dict[str, np.ndarray]:
+    """Complex half-order lines c_k, k = 0..band, of every channel, from the line coefficients
+    c_k = (1/T)∫ y e^{−iΩ_k t} dt of the OUTPUT_ROWS (k = 0..band + 2): y = c₀ + 2 Re Σ c_k e^{iΩ_k t}.
 
     The fixed frame (D17): y_f = R(ωt)[a + 2ωJv − ω²u], and cos/sin(ωt) move line k to k ± 2.
     """
-    def amp(c):
-        a = 2.0 * np.abs(c[: band + 1])
-        a[0] *= 0.5
-        return a
-
     u, v, a = coef[[2, 5]], coef[[3, 6]], coef[[4, 7]]
     rel = a + 2.0 * omega * np.array([-v[1], v[0]]) - omega**2 * u  # (2, band + 3)
 
@@ -558,8 +553,27 @@ def _line_spectra(coef: np.ndarray, omega: float, band: int) -> dict[str, np.nda
         ry_m, ry_p, rz_m, rz_p = at(rel[0], k - 2), at(rel[0], k + 2), at(rel[1], k - 2), at(rel[1], k + 2)
         fixed[0, k] = 0.5 * (ry_m + ry_p) - (rz_m - rz_p) / 2j
         fixed[1, k] = (ry_m - ry_p) / 2j + 0.5 * (rz_m + rz_p)
-    return {"torsion": amp(coef[0]), "axial": amp(coef[1]), "bending_y": amp(coef[4]),
-            "bending_z": amp(coef[7]), "bending_y_fixed": amp(fixed[0]), "bending_z_fixed": amp(fixed[1])}
+    top = band + 1
+    return {"torsion": coef[0, :top], "axial": coef[1, :top], "bending_y": coef[4, :top],
+            "bending_z": coef[7, :top], "bending_y_fixed": fixed[0], "bending_z_fixed": fixed[1]}
+
+
+def _line_spectra(coef: np.ndarray, omega: float, band: int) -> dict[str, np.ndarray]:
+    """Half-order amplitudes A(k), k = 0..band: A₀ = |c₀|, A_k = 2|c_k| (see :func:`line_phasors`)."""
+    def amp(c):
+        a = 2.0 * np.abs(c)
+        a[0] *= 0.5
+        return a
+
+    return {ch: amp(c) for ch, c in line_phasors(coef, omega, band).items()}
+
+
+def band_limited_cycle(phasors: np.ndarray, samples: int) -> np.ndarray:
+    """One engine cycle on ``samples`` points from its lines k ≤ K only — what an ideal
+    anti-aliased acquisition of the band records (the exact response rings far above it)."""
+    spectrum = np.zeros(samples // 2 + 1, complex)
+    spectrum[: phasors.size] = samples * phasors
+    return np.fft.irfft(spectrum, n=samples)
 
 
 def _check_switches(n_sw: int, t_cycle: float) -> None:
@@ -709,6 +723,7 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
                                   run.model.bearing_damping if settings.damping.dashpots else None,
                                   channel_errors, modes[0])
     acc = _channel_signals(resp.signals, omega, resp.sample_times_s)
+    phasors = line_phasors(resp.line_coefficients, omega, point.band_half_orders)
     half = _line_spectra(resp.line_coefficients, omega, point.band_half_orders)
     closed_half = _line_spectra(resp.closed_line_coefficients, omega, point.band_half_orders)
     in_band = {ch: min(PAPER_IN_BAND + (2 if ch.endswith("_fixed") else 0), point.band_half_orders)
@@ -723,4 +738,4 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
         crack_index={ch: crack_index(half[ch], in_band[ch]) for ch in CHANNELS},
         steady_state_error=errors, switch_times_s=resp.switch_times_s, rayleigh=run.rayleigh,
         output_nodes=run.output_nodes, solver="fast", cycles_simulated=resp.cycles,
-        reduced_size=resp.reduced_size, closed_half_orders=closed_half)
+        reduced_size=resp.reduced_size, closed_half_orders=closed_half, line_phasors=phasors)

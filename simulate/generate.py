@@ -57,16 +57,9 @@ def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
     return np.abs(lines + noise), np.sqrt(2.0 * per_line)
 
 
-def _resample_cycle(signal: np.ndarray, samples: int) -> np.ndarray:
-    """One periodic cycle on ``samples`` equally spaced points (exact Fourier resampling)."""
-    from scipy.signal import resample
-
-    return resample(signal, samples)
-
-
 def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool = False) -> dict:
     """One sample: its simulation, noisy spectra, labels and params (keys = dataset paths)."""
-    from .fast import run_fast
+    from .fast import band_limited_cycle, run_fast
 
     n_ch, n_k = len(config.channels), config.half_orders
     case = sample_case(config, draw)
@@ -90,8 +83,9 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
         else:
             spectra = lines
             clean_index = np.array([r.crack_index[c] for c in config.channels])
-            if store_signals:
-                signals = np.array([_resample_cycle(r.signals[c], signal_samples(config)) for c in config.channels])
+            if store_signals:  # the band as an anti-aliased sensor records it (the lines k ≤ K)
+                signals = np.array([band_limited_cycle(r.line_phasors[c][: n_k + 1], signal_samples(config))
+                                    for c in config.channels])
     except (InputError, SolverError, ArithmeticError, np.linalg.LinAlgError) as exc:
         status, reason = FAILED, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     noisy, noise_rms = add_noise(spectra, healthy if healthy is not None else spectra, draw.snr_db,
@@ -214,9 +208,11 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, sche
         for n in todo:
             yield simulate_chunk(config, n, store_signals)
         return
+    import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # Spawned, not forked: a forked worker would inherit the writer's open HDF5 handle.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         pending = iter(todo)
         running = {pool.submit(simulate_chunk, config, n, store_signals) for n in
                    (next(pending) for _ in range(min(2 * workers, len(todo))))}
@@ -244,6 +240,9 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
     identity = f"{config.digest} signals={int(store_signals)}\n"
     if journal.is_dir():  # an unfinished run: it must be this one
         found = (journal / _JOURNAL_ID).read_text() if (journal / _JOURNAL_ID).is_file() else ""
+        if not found and not any(journal.glob("chunk_*.npz")):  # killed right after mkdir
+            (journal / _JOURNAL_ID).write_text(identity)
+            found = identity
         if found != identity:
             raise InputError(f"{journal}: an unfinished run of another config (or --store-signals setting) "
                              "is there; finish it with its own command, or delete the folder")

@@ -78,8 +78,9 @@ class DatasetConfig:
 
     @property
     def digest(self) -> str:
-        """SHA-256 of the verbatim config: a resumed run must continue the same protocol."""
-        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+        """SHA-256 of the verbatim config and the sample count (``--samples`` may override it):
+        a resumed run must continue the same protocol."""
+        return hashlib.sha256(f"{self.text}\n# samples = {self.samples}".encode("utf-8")).hexdigest()
 
     @property
     def n_chunks(self) -> int:

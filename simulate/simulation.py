@@ -74,6 +74,8 @@ class SimulationResult:
     # Fast solver: the half-order lines with the crack held shut — the healthy twin at this
     # operating point (sets a dataset's noise floor without looking at the crack, issue 6).
     closed_half_orders: dict[str, np.ndarray] | None = None
+    # Fast solver: the complex lines c_k (y = c₀ + 2 Re Σ c_k e^{iΩ_k t}), k = 0..band.
+    line_phasors: dict[str, np.ndarray] | None = None
 
     @property
     def steady(self) -> bool:

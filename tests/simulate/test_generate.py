@@ -237,3 +237,13 @@ def test_noise_power_follows_the_healthy_twin_not_the_run():
     assert np.allclose(np.mean(trials, axis=0), expected, rtol=0.02)
     same, zero = add_noise(healthy, healthy, math.nan, np.random.default_rng(1))
     assert np.array_equal(same, healthy) and np.all(zero == 0)
+
+
+def test_samples_override_gives_the_first_samples_of_the_full_run(serial_run, tmp_path, capsys):
+    out = tmp_path / "first8.h5"
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet"]) == 0
+    capsys.readouterr()
+    full, part = contents(serial_run[0]), contents(out)
+    assert_identical(part, {key: value[:8] for key, value in full.items()})
+    with h5py.File(out, "r") as f, h5py.File(serial_run[0], "r") as g:
+        assert f.attrs["config_sha256"] != g.attrs["config_sha256"]  # a resume cannot mix them

@@ -20,11 +20,15 @@ def write(tmp_path, text):
     return p
 
 
-@pytest.mark.parametrize("name", ["paper", "realistic", "realistic_shifted", "smoke", "demo"])
+@pytest.mark.parametrize("name", ["paper", "realistic", "realistic_shifted", "smoke", "demo",
+                                  "realistic_snr20", "realistic_snr30", "realistic_snr40"])
 def test_shipped_configs_load(name):
     c = load_config(CONFIGS / f"{name}.toml")
     assert c.samples >= 1 and c.webs
-    if name.startswith("realistic"):
+    if name.startswith("realistic_snr"):
+        snr = float(name[-2:])
+        assert c.snr_db_range == (snr, snr) and c.seed != load_config(CONFIGS / "realistic.toml").seed
+    elif name.startswith("realistic"):
         assert c.harmonics is None and c.snr_db_range == (20.0, 40.0)  # no truncation artefact
         assert c.webs == (5, 7, 14, 16, 23, 25, 32, 34)
     if name == "paper":

@@ -1,0 +1,189 @@
+"""From a dataset file to model inputs: splits by simulation, features, normalisation.
+
+Every sample of a ``crankcrack generate`` file is one simulation, so every split here is a split
+of simulations. Inputs are in the order domain — log half-order amplitudes, so a crack's lines sit
+in fixed bins at any speed — plus the *reported* rpm (resonances stay fixed in Hz, so the model
+needs the speed). Normalisation statistics come from the training split only.
+
+:class:`SpectraDataset` reads lazily: the HDF5 file is opened in each DataLoader worker process on
+first use (an h5py handle must not cross a fork) and whole HDF5 chunks are cached, since a chunk
+is decompressed as a unit anyway.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from simulate.dataset import OK, open_dataset, read
+
+LOG_FLOOR = 1e-12  # relative to the channel's largest line: only noise-free paper data reaches it
+
+
+def dataset_hash(path) -> str:
+    """SHA-256 of a dataset's spectra, labels and params (what a model learned from)."""
+    h = hashlib.sha256()
+    with open_dataset(path) as f:
+        h.update(str(f.attrs["config_sha256"]).encode())
+        for key in ("spectra", "labels/crack_present", "labels/depth_ratio", "labels/web_index", "params/rpm_measured"):
+            h.update(np.ascontiguousarray(read(f, key)).tobytes())
+    return h.hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class Table:
+    """The samples of one file that simulated successfully, as arrays (labels and side data)."""
+
+    path: str
+    index: np.ndarray  # rows in the file
+    cracked: np.ndarray  # bool
+    depth: np.ndarray  # a/h (0 healthy)
+    web: np.ndarray  # web index, -1 healthy
+    rpm: np.ndarray  # reported rpm (the input)
+    rpm_true: np.ndarray
+    snr_db: np.ndarray
+    channels: tuple[str, ...]
+    web_elements: tuple[int, ...]
+    half_orders: int
+    schema_version: int
+
+    def __len__(self):
+        return self.index.size
+
+
+def read_table(path) -> Table:
+    with open_dataset(path) as f:
+        ok = np.flatnonzero(read(f, "meta/status") == OK)
+        channels = tuple(c.decode() if isinstance(c, bytes) else str(c) for c in read(f, "axes/channel"))
+        return Table(
+            path=str(path), index=ok, cracked=read(f, "labels/crack_present")[ok] == 1,
+            depth=read(f, "labels/depth_ratio")[ok], web=read(f, "labels/web_index")[ok].astype(np.int64),
+            rpm=read(f, "params/rpm_measured")[ok], rpm_true=read(f, "params/rpm")[ok],
+            snr_db=read(f, "params/snr_db")[ok], channels=channels,
+            web_elements=tuple(int(w) for w in f.attrs["web_elements"]), half_orders=f["spectra"].shape[2],
+            schema_version=int(f.attrs["schema_version"]))
+
+
+def log_spectra(spectra: np.ndarray) -> np.ndarray:
+    """log10 of the amplitudes, floored at LOG_FLOOR × each sample-channel's largest line."""
+    spectra = np.asarray(spectra, np.float64)
+    top = np.max(spectra, axis=-1, keepdims=True)
+    return np.log10(np.maximum(spectra, LOG_FLOOR * np.maximum(top, 1e-300))).astype(np.float32)
+
+
+IN_BAND = 40  # the paper's excited band: its mean log level measures the load, not the crack
+
+
+def model_inputs(spectra: np.ndarray, relative: bool = True) -> np.ndarray:
+    """Model inputs from amplitudes (n, c, K): the log spectra and, with ``relative``, the same
+    lines relative to each sample-channel's mean log level over k ≤ 40 (2c rows) — load and
+    sensor gain cancel there, so the network need not learn the scaling."""
+    x = log_spectra(spectra)
+    if not relative:
+        return x
+    return np.concatenate([x, x - x[..., :IN_BAND].mean(axis=-1, keepdims=True)], axis=-2)
+
+
+def read_features(path, rows: np.ndarray, relative: bool = False) -> np.ndarray:
+    """Inputs (n, channels [× 2 with ``relative``], K) of the given file rows (see
+    :func:`model_inputs`), read in sorted order, chunk by chunk."""
+    rows = np.asarray(rows)
+    order = np.argsort(rows)
+    with open_dataset(path) as f:
+        data = f["spectra"]
+        chunk = data.chunks[0]
+        sorted_rows = rows[order]
+        result = np.empty((rows.size, data.shape[1] * (2 if relative else 1), data.shape[2]), np.float32)
+        start = 0
+        while start < sorted_rows.size:
+            block = sorted_rows[start] // chunk
+            stop = np.searchsorted(sorted_rows, (block + 1) * chunk)
+            values = read(f, "spectra", slice(block * chunk, min((block + 1) * chunk, data.shape[0])))
+            result[order[start:stop]] = model_inputs(values[sorted_rows[start:stop] - block * chunk], relative)
+            start = stop
+    return result
+
+
+@dataclass(frozen=True)
+class Normalizer:
+    """Per-(channel, line) mean and std of the log spectra, and of rpm — training split only."""
+
+    mean: np.ndarray  # (channels, K)
+    std: np.ndarray
+    rpm_mean: float
+    rpm_std: float
+
+    @classmethod
+    def fit(cls, x: np.ndarray, rpm: np.ndarray) -> "Normalizer":
+        std = x.std(axis=0)
+        return cls(x.mean(axis=0), np.where(std > 1e-6, std, 1.0).astype(np.float32),
+                   float(rpm.mean()), float(rpm.std() or 1.0))
+
+    def apply(self, x: np.ndarray, rpm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return ((x - self.mean) / self.std).astype(np.float32), ((rpm - self.rpm_mean) / self.rpm_std).astype(np.float32)
+
+    def state(self) -> dict:
+        return {"mean": torch.from_numpy(np.asarray(self.mean, np.float32)),
+                "std": torch.from_numpy(np.asarray(self.std, np.float32)),
+                "rpm_mean": self.rpm_mean, "rpm_std": self.rpm_std}
+
+    @classmethod
+    def from_state(cls, state: dict) -> "Normalizer":
+        return cls(state["mean"].numpy(), state["std"].numpy(), float(state["rpm_mean"]), float(state["rpm_std"]))
+
+
+def split_indices(table: Table, seed: int, fractions=(0.7, 0.15, 0.15), rpm_max_train: float | None = None):
+    """(train, validation, test) positions into ``table``, stratified by crack presence.
+
+    ``rpm_max_train``: train and validation only below that reported speed, test only above —
+    the speed-extrapolation split.
+    """
+    rng = np.random.default_rng(seed)
+    pos = np.arange(len(table))
+    if rpm_max_train is not None:
+        low, high = pos[table.rpm <= rpm_max_train], pos[table.rpm > rpm_max_train]
+        low = rng.permutation(low)
+        n_val = int(round(fractions[1] / (fractions[0] + fractions[1]) * low.size))
+        return np.sort(low[n_val:]), np.sort(low[:n_val]), np.sort(high)
+    parts = ([], [], [])
+    for group in (pos[table.cracked], pos[~table.cracked]):
+        group = rng.permutation(group)
+        n_train = int(round(fractions[0] * group.size))
+        n_val = int(round(fractions[1] * group.size))
+        parts[0].append(group[:n_train])
+        parts[1].append(group[n_train:n_train + n_val])
+        parts[2].append(group[n_train + n_val:])
+    return tuple(np.sort(np.concatenate(p)) for p in parts)
+
+
+class SpectraDataset(torch.utils.data.Dataset):
+    """Lazy (x, rpm, targets) items of some rows of a dataset file; the file is opened per process."""
+
+    def __init__(self, table: Table, positions: np.ndarray, normalizer: Normalizer, relative: bool = False):
+        self.table, self.positions, self.normalizer = table, np.asarray(positions), normalizer
+        self.relative = relative
+        self._file = None
+        self._cache = (None, None)
+
+    def __len__(self):
+        return self.positions.size
+
+    def _row(self, row: int) -> np.ndarray:
+        if self._file is None:  # first use in this process (DataLoader workers fork after __init__)
+            self._file = open_dataset(self.table.path)
+        chunk = self._file["spectra"].chunks[0]
+        block = row // chunk
+        if self._cache[0] != block:
+            self._cache = (block, model_inputs(read(self._file, "spectra", slice(block * chunk, (block + 1) * chunk)),
+                                               self.relative))
+        return self._cache[1][row - block * chunk]
+
+    def __getitem__(self, i):
+        p = self.positions[i]
+        x, rpm = self.normalizer.apply(self._row(int(self.table.index[p]))[None], self.table.rpm[p:p + 1])
+        t = self.table
+        return (torch.from_numpy(x[0]), torch.tensor(rpm[0]), torch.tensor(float(t.cracked[p])),
+                torch.tensor(float(t.depth[p])), torch.tensor(int(t.web[p])))

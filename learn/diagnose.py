@@ -1,0 +1,117 @@
+"""Diagnosis of a measured signal: channel time series → half-order lines → the model's verdict.
+
+The lines are computed as the generator's are for a periodic steady state (physics.md §7): whole
+engine cycles, resampled to an integer number of points per cycle (Fourier resampling, so no
+leakage), rectangular window, A_k = 2|X_{k·n_c}|. For a periodic record this equals the
+generator's exact line integrals; measured noise stays in as it is. The record must be
+anti-alias filtered below half its sample rate, as any acquisition system does: the crack's
+switch transients ring far above the band, and sampling them raw folds them into the lines.
+
+Files: NPZ with one array per channel (the model's channel names) and ``sample_rate_hz``; or CSV
+with a header ``time_s,<channel>,...`` and uniformly spaced times.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from simulate.errors import InputError
+from simulate.spectra import amplitude_spectrum
+
+from .data import Normalizer, model_inputs
+from .train import load_model, predict
+
+POINTS_PER_LINE = 8  # resampled points per period of the top line (the generator stores 8K per cycle)
+
+
+def read_signal_file(path: str | Path) -> tuple[dict[str, np.ndarray], float]:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"--signal {path}: no such file")
+    if path.suffix.lower() == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: np.asarray(z[k], float) for k in z.files}
+        except Exception as exc:  # zipfile/numpy raise several types for a foreign file
+            raise InputError(f"--signal {path}: not a readable NPZ file ({type(exc).__name__})") from None
+        if "sample_rate_hz" not in data or data["sample_rate_hz"].size != 1:
+            raise InputError(f"--signal {path}: needs a scalar 'sample_rate_hz' array")
+        fs = float(data.pop("sample_rate_hz"))
+    elif path.suffix.lower() == ".csv":
+        try:
+            table = np.genfromtxt(path, delimiter=",", names=True, dtype=float)
+        except Exception as exc:
+            raise InputError(f"--signal {path}: not a readable CSV file ({exc})") from None
+        names = table.dtype.names or ()
+        if "time_s" not in names:
+            raise InputError(f"--signal {path}: the CSV header needs a 'time_s' column")
+        t = np.atleast_1d(table["time_s"])
+        steps = np.diff(t)
+        if t.size < 2 or not np.all(np.isfinite(steps)) or np.ptp(steps) > 1e-6 * abs(steps.mean()) or steps.mean() <= 0:
+            raise InputError(f"--signal {path}: time_s must be increasing and uniformly spaced")
+        fs = 1.0 / steps.mean()
+        data = {n: np.atleast_1d(table[n]).astype(float) for n in names if n != "time_s"}
+    else:
+        raise InputError(f"--signal {path}: expected a .npz or .csv file")
+    if not (math.isfinite(fs) and fs > 0):
+        raise InputError(f"--signal {path}: sample rate {fs} Hz must be > 0")
+    return data, fs
+
+
+def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int) -> np.ndarray:
+    """Half-order amplitudes (channels, K), k = 1..K, of whole cycles of measured signals."""
+    from scipy.signal import resample
+
+    if not (math.isfinite(rpm) and rpm > 0):
+        raise InputError(f"--rpm {rpm}: must be a finite number > 0")
+    missing = [c for c in channels if c not in signals]
+    if missing:
+        raise InputError(f"--signal: channel {missing[0]!r} is missing (the model needs {', '.join(channels)})")
+    top_hz = half_orders * rpm / 120.0
+    if fs <= 2.0 * top_hz:
+        raise InputError(f"--signal: sample rate {fs:g} Hz is too low: line k = {half_orders} at {rpm:g} rpm is "
+                         f"{top_hz:g} Hz, so the rate must exceed {2 * top_hz:g} Hz")
+    cycle_s = 120.0 / rpm
+    lengths = {c: signals[c].size for c in channels}
+    n = min(lengths.values())
+    if len(set(lengths.values())) != 1:
+        raise InputError(f"--signal: channels have different lengths {sorted(set(lengths.values()))}")
+    n_cycles = int(math.floor(n / fs / cycle_s + 1e-9))
+    if n_cycles < 1:
+        raise InputError(f"--signal: {n / fs:.3g} s is shorter than one engine cycle ({cycle_s:.3g} s at {rpm:g} rpm)")
+    per_cycle = POINTS_PER_LINE * half_orders
+    used = int(round(n_cycles * cycle_s * fs))
+    out = np.empty((len(channels), half_orders))
+    for i, c in enumerate(channels):
+        x = np.asarray(signals[c][n - used:], float)  # the last whole cycles
+        if not np.all(np.isfinite(x)):
+            raise InputError(f"--signal: channel {c!r} holds NaN or infinite values")
+        y = resample(x, n_cycles * per_cycle)
+        out[i] = amplitude_spectrum(y)[n_cycles * np.arange(1, half_orders + 1)]
+    return out
+
+
+def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
+    model, ckpt = load_model(model_path)
+    signals, fs = read_signal_file(signal_path)
+    lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"])
+    norm = Normalizer.from_state(ckpt["normalizer"])
+    x, r = norm.apply(model_inputs(lines[None], ckpt.get("relative_levels", False)), np.array([rpm], float))
+    out = predict(model, x, r)
+    from scipy.special import expit
+
+    prob = float(expit(out["presence"][0] / ckpt["temperature"]))
+    q = out["depth"][0]
+    margin = ckpt["depth_interval_margin"]
+    logits = out["location"][0]
+    p_web = np.exp(logits - logits.max())
+    p_web /= p_web.sum()
+    order = np.argsort(p_web)[::-1][:top]
+    return {"presence_probability": prob,
+            "depth_ratio": float(q[1]), "depth_interval_90": [float(max(q[0] - margin, 0.0)), float(q[2] + margin)],
+            "webs": [{"element": int(ckpt["web_elements"][i]), "probability": float(p_web[i])} for i in order],
+            "rpm": rpm, "sample_rate_hz": fs, "cycles_used": int(math.floor(
+                min(v.size for v in signals.values()) / fs / (120.0 / rpm) + 1e-9))}

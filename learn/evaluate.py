@@ -1,0 +1,219 @@
+"""Evaluation: the model and three baselines on the same held-out simulations, with intervals.
+
+``evaluate(model.pt, TEST.h5, EVAL_DIR)``: when TEST.h5 is the training file, only the run's test
+split is scored (``RUN_DIR/split.npz``); any other file is scored whole. The baselines are fitted
+on the training split of the model's own training file, their thresholds and the model's set on
+its validation split — never on the test data:
+
+- ``threshold``: the crack index R_c (§7) of the channel with the best validation AUC, alarm
+  above the 99th percentile of the healthy validation samples (1% false alarms);
+- ``gradient_boosting``: scikit-learn histogram gradient boosting on log half-order amplitudes
+  and rpm (presence classifier, depth regressor, location classifier);
+- ``logistic``: logistic regression on the same standardised inputs (presence, location).
+
+``metrics.json``: ``{"model": M, "baselines": {...}, "comparison": ..., "per_speed_bin": ...}``,
+each M with the keys of :data:`learn.metrics.METRIC_KEYS` and ``ci95`` from bootstrapping the
+test simulations.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from simulate.errors import InputError
+
+from .data import Normalizer, dataset_hash, read_features, read_table
+from .metrics import METRIC_KEYS, auc_subset, metric_set, pod_curve, with_intervals
+from .train import load_model, predict
+
+IN_BAND = 40
+SPEED_BINS = 6
+DEPTH_BANDS = ((0.02, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.5))
+
+
+def crack_index_features(log_x: np.ndarray) -> np.ndarray:
+    """R_c of every channel from log10 spectra (n, c, K): lines 41..K over lines 1..40."""
+    a2 = 10.0 ** (2.0 * log_x.astype(np.float64))
+    return np.sqrt(a2[:, :, IN_BAND:].sum(axis=2) / a2[:, :, :IN_BAND].sum(axis=2))
+
+
+def _flat(x: np.ndarray, rpm: np.ndarray) -> np.ndarray:
+    return np.concatenate([x.reshape(x.shape[0], -1), rpm[:, None]], axis=1)
+
+
+def _alarm_threshold(scores_healthy: np.ndarray, false_alarm: float = 0.01) -> float:
+    return float(np.quantile(scores_healthy, 1.0 - false_alarm))
+
+
+class Scored:
+    """One method's outputs on the test samples."""
+
+    def __init__(self, score, decision, prob=None, depth=None, interval=None, location=None):
+        self.score, self.decision, self.prob = score, decision, prob
+        self.depth, self.interval, self.location = depth, interval, location
+
+    def metrics(self, t, rng, resamples):
+        def compute(rows, pod_resamples=resamples):
+            pick = (lambda a: None if a is None else a[rows])
+            return metric_set(t["cracked"][rows], t["depth"][rows], self.score[rows], self.decision[rows],
+                              pick(self.prob), pick(self.depth),
+                              None if self.interval is None else (self.interval[0][rows], self.interval[1][rows]),
+                              pick(self.location), t["web"][rows], rng, pod_resamples)
+        return with_intervals(compute, t["cracked"].size, rng, resamples)
+
+
+def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path, resamples: int = 200,
+             progress: bool = True, figures: bool = True) -> dict:
+    started = time.perf_counter()
+    def say(msg):
+        if progress:
+            print(f"[{time.perf_counter() - started:5.0f} s] {msg}", file=sys.stderr, flush=True)
+
+    model_path, out_dir = Path(model_path), Path(out_dir)
+    model, ckpt = load_model(model_path)
+    run_dir = model_path.parent
+    train_path = Path(ckpt["dataset_path"])
+    split_file = run_dir / "split.npz"
+    if not split_file.is_file():
+        raise InputError(f"{split_file}: the run's split is missing (evaluate a model where `crankcrack train` wrote it)")
+    if not train_path.is_file() or dataset_hash(train_path) != ckpt["dataset_sha256"]:
+        raise InputError(f"{train_path}: the model's training data is missing or changed since training "
+                         "(the baselines are fitted on it)")
+    test_table = read_table(data_path)
+    for key, value in (("channels", list(test_table.channels)), ("half_orders", test_table.half_orders),
+                       ("web_elements", list(test_table.web_elements))):
+        if ckpt[key] != value:
+            raise InputError(f"--data {data_path}: its {key} ({value}) differ from the model's ({ckpt[key]})")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    split = np.load(split_file)
+    train_table = read_table(train_path)
+    pos_of = {row: i for i, row in enumerate(train_table.index)}
+    tr = np.array([pos_of[r] for r in split["train"]])
+    va = np.array([pos_of[r] for r in split["validation"]])
+    same_file = dataset_hash(data_path) == ckpt["dataset_sha256"]
+    if same_file:
+        test_pos = np.array([pos_of[r] for r in split["test"]])
+        if test_pos.size == 0:
+            raise InputError(f"--data {data_path}: the training file's test split is empty (speed split "
+                             "without samples above rpm_max_train?)")
+    else:
+        test_pos = np.arange(len(test_table))
+    say(f"evaluate: {test_pos.size} test simulations ({'the run’s test split' if same_file else 'whole file'}); "
+        f"baselines on {tr.size} training simulations")
+    norm = Normalizer.from_state(ckpt["normalizer"])
+    relative = ckpt.get("relative_levels", False)
+    x_train_all = read_features(train_path, train_table.index, relative)
+    x_test = read_features(data_path, test_table.index[test_pos], relative)
+    n_ch = len(test_table.channels)
+    t = {"cracked": test_table.cracked[test_pos], "depth": test_table.depth[test_pos],
+         "web": test_table.web[test_pos], "rpm": test_table.rpm[test_pos]}
+    if t["cracked"].all() or not t["cracked"].any():
+        raise InputError(f"--data {data_path}: the test set needs healthy and cracked simulations")
+    methods: dict[str, Scored] = {}
+
+    # The model: calibrated probability, alarm at 1% false alarms on healthy validation samples.
+    xv, rv = norm.apply(x_train_all[va], train_table.rpm[va])
+    xt, rt = norm.apply(x_test, t["rpm"])
+    pv, pt = predict(model, xv, rv), predict(model, xt, rt)
+    temp, margin = ckpt["temperature"], ckpt["depth_interval_margin"]
+    thr = _alarm_threshold(pv["presence"][~train_table.cracked[va]])
+    from scipy.special import expit
+
+    prob = expit(pt["presence"] / temp)
+    q = pt["depth"]
+    methods["model"] = Scored(pt["presence"], pt["presence"] > thr, prob, q[:, 1],
+                              (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin), pt["location"].argmax(1))
+
+    # Baseline 1: R_c threshold on the best validation channel.
+    rc_train, rc_test = crack_index_features(x_train_all[:, :n_ch]), crack_index_features(x_test[:, :n_ch])
+    aucs = [auc_subset(train_table.cracked[va], train_table.depth[va], rc_train[va, c]) or 0.5
+            for c in range(rc_train.shape[1])]
+    best = int(np.argmax(aucs))
+    thr_rc = _alarm_threshold(rc_train[va][~train_table.cracked[va], best])
+    methods["threshold"] = Scored(rc_test[:, best], rc_test[:, best] > thr_rc)
+    say(f"  threshold baseline: R_c of {test_table.channels[best]} (validation AUC {aucs[best]:.3f})")
+
+    # Baselines 2 and 3 on standardised log amplitudes + rpm (the model's own normalisation).
+    from sklearn.ensemble import HistGradientBoostingClassifier, HistGradientBoostingRegressor
+    from sklearn.linear_model import LogisticRegression
+
+    xtr_n, rtr_n = norm.apply(x_train_all[tr], train_table.rpm[tr])
+    f_tr, f_va, f_te = _flat(xtr_n, rtr_n), _flat(xv, rv), _flat(xt, rt)
+    y_tr, c_tr = train_table.cracked[tr], train_table.cracked[tr]
+    d_tr, w_tr = train_table.depth[tr], train_table.web[tr]
+    say("  fitting gradient boosting …")
+    gb = HistGradientBoostingClassifier(max_iter=200, random_state=0).fit(f_tr, y_tr)
+    gb_depth = HistGradientBoostingRegressor(max_iter=200, random_state=0).fit(f_tr[c_tr], d_tr[c_tr])
+    gb_loc = HistGradientBoostingClassifier(max_iter=100, random_state=0).fit(f_tr[c_tr], w_tr[c_tr])
+    s_va, s_te = gb.predict_proba(f_va)[:, 1], gb.predict_proba(f_te)[:, 1]
+    methods["gradient_boosting"] = Scored(s_te, s_te > _alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
+                                          gb_depth.predict(f_te), None, gb_loc.predict(f_te))
+    say("  fitting logistic regression …")
+    lr = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr, y_tr)
+    lr_loc = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr[c_tr], w_tr[c_tr])
+    s_va, s_te = lr.predict_proba(f_va)[:, 1], lr.predict_proba(f_te)[:, 1]
+    methods["logistic"] = Scored(s_te, s_te > _alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
+                                 None, None, lr_loc.predict(f_te))
+
+    say(f"  bootstrapping {resamples}× over simulations …")
+    results = {name: m.metrics(t, np.random.default_rng(1), resamples) for name, m in methods.items()}
+    comparison = _paired_difference(methods["model"], methods["gradient_boosting"], t, np.random.default_rng(2), resamples)
+    per_speed = _per_speed(methods, t)
+    metrics = {"model": results["model"],
+               "baselines": {k: results[k] for k in ("threshold", "gradient_boosting", "logistic")},
+               "comparison": {"model_minus_gradient_boosting": comparison},
+               "per_speed_bin": per_speed,
+               "test": {"file": str(data_path), "simulations": int(test_pos.size),
+                        "cracked": int(t["cracked"].sum()), "same_file_test_split": same_file},
+               "threshold_channel": test_table.channels[best]}
+    (out_dir / "metrics.json").write_text(json.dumps(_finite(metrics), indent=1))
+    if figures:
+        from .figures import write_figures
+
+        write_figures(out_dir, methods, t, per_speed, test_table.web_elements)
+    say(f"evaluate: done in {time.perf_counter() - started:.0f} s → {out_dir / 'metrics.json'}")
+    return metrics
+
+
+def _paired_difference(a: Scored, b: Scored, t, rng, resamples) -> dict:
+    """Model − baseline AUC (depth ≥ 10%) on the same bootstrap resamples of simulations."""
+    def diff(rows):
+        x = auc_subset(t["cracked"][rows], t["depth"][rows], a.score[rows], 0.10)
+        y = auc_subset(t["cracked"][rows], t["depth"][rows], b.score[rows], 0.10)
+        return None if x is None or y is None else x - y
+    n = t["cracked"].size
+    point = diff(np.arange(n))
+    draws = [d for d in (diff(rng.integers(0, n, n)) for _ in range(resamples)) if d is not None]
+    return {"presence_auc_depth_ge_10pct": point,
+            "ci95": [float(np.quantile(draws, 0.025)), float(np.quantile(draws, 0.975))] if draws else None}
+
+
+def _per_speed(methods, t) -> list[dict]:
+    edges = np.linspace(t["rpm"].min(), t["rpm"].max() + 1e-9, SPEED_BINS + 1)
+    rows = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (t["rpm"] >= lo) & (t["rpm"] < hi)
+        row = {"rpm": [float(lo), float(hi)], "simulations": int(m.sum())}
+        for name, s in methods.items():
+            row[name] = auc_subset(t["cracked"][m], t["depth"][m], s.score[m], 0.10) if m.sum() > 10 else None
+        rows.append(row)
+    return rows
+
+
+def _finite(obj):
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+__all__ = ["evaluate", "METRIC_KEYS", "pod_curve"]

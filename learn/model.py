@@ -1,0 +1,72 @@
+"""The crack classifier: a 1D CNN over half-order lines with three heads.
+
+Input: normalised log half-order amplitudes (channels × K lines) and the normalised reported rpm.
+The convolution runs along the line axis (neighbouring half-orders share resonances and the
+crack's line families); the features are flattened, not pooled, because *which* line carries
+energy matters (in-band vs crack-made lines), and rpm joins before the dense layers.
+
+Heads:
+- presence: one logit (crack present);
+- depth: three quantiles (5%, 50%, 95%) of a/h, trained with the pinball loss on cracked samples;
+  split-conformal calibration on the validation split widens [q05, q95] to a 90% interval;
+- location: logits over the protocol's webs (the 8 pin-side webs by default), cracked samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+
+QUANTILES = (0.05, 0.5, 0.95)
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    channels: int
+    half_orders: int
+    webs: int
+    width: int = 32
+    hidden: int = 128
+    dropout: float = 0.1
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class CrackNet(nn.Module):
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        self.cfg = cfg
+        w = cfg.width
+        self.features = nn.Sequential(
+            nn.Conv1d(cfg.channels, w, 5, padding=2), nn.GELU(),
+            nn.Conv1d(w, 2 * w, 5, stride=2, padding=2), nn.GELU(),
+            nn.Conv1d(2 * w, 2 * w, 5, stride=2, padding=2), nn.GELU(),
+        )
+        with torch.no_grad():
+            flat = self.features(torch.zeros(1, cfg.channels, cfg.half_orders)).numel()
+        self.trunk = nn.Sequential(
+            nn.Linear(flat + 1, cfg.hidden), nn.GELU(), nn.Dropout(cfg.dropout),
+            nn.Linear(cfg.hidden, cfg.hidden), nn.GELU(),
+        )
+        self.presence = nn.Linear(cfg.hidden, 1)
+        self.depth = nn.Linear(cfg.hidden, len(QUANTILES))
+        self.location = nn.Linear(cfg.hidden, cfg.webs)
+
+    def forward(self, x: torch.Tensor, rpm: torch.Tensor) -> dict[str, torch.Tensor]:
+        h = self.features(x).flatten(1)
+        h = self.trunk(torch.cat([h, rpm[:, None]], dim=1))
+        q = self.depth(h)
+        # Quantiles in order by construction: q50, then non-negative offsets either side.
+        mid = q[:, 1]
+        depth = torch.stack([mid - nn.functional.softplus(q[:, 0]), mid, mid + nn.functional.softplus(q[:, 2])], 1)
+        return {"presence": self.presence(h)[:, 0], "depth": depth, "location": self.location(h)}
+
+
+def pinball(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Mean quantile (pinball) loss over QUANTILES; pred (n, 3), target (n,)."""
+    q = torch.tensor(QUANTILES, dtype=pred.dtype)
+    diff = target[:, None] - pred
+    return torch.mean(torch.maximum(q * diff, (q - 1) * diff))

@@ -1,0 +1,231 @@
+"""Training: a plain loop, early stopping on the validation split, post-hoc calibration, a checkpoint.
+
+Loss = w_p · BCE(presence) + w_d · pinball(depth quantiles | cracked) + w_l · CE(location | cracked),
+with w_p = 1, w_d = 10 (a/h is O(0.1): the pinball loss is ~10× smaller than a BCE), w_l = 0.5
+(location is secondary to detection and only learnable for deeper cracks).
+
+After training, on the validation split only: a temperature for the presence logit (calibration,
+Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized quantile
+regression, Romano et al. 2019). The checkpoint holds plain tensors and numbers only — state_dict,
+model config, normaliser, calibration, the dataset's hash and schema version — never a pickled
+object; it loads with ``torch.load(weights_only=True)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from simulate.errors import InputError
+from simulate.tomlread import Table as TomlTable, read_toml
+
+from .data import Normalizer, dataset_hash, read_features, read_table, split_indices
+from .model import CrackNet, ModelConfig, pinball
+
+CHECKPOINT_FORMAT = "crankcrack.model"
+CHECKPOINT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    epochs: int = 60
+    batch_size: int = 256
+    learning_rate: float = 2e-3
+    weight_decay: float = 1e-4
+    patience: int = 8
+    seed: int = 0
+    weight_presence: float = 1.0
+    weight_depth: float = 10.0
+    weight_location: float = 0.5
+    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
+    rpm_max_train: float | None = None  # speed extrapolation: train/validate below, test above
+    width: int = 32
+    hidden: int = 128
+    dropout: float = 0.1
+    threads: int = 2  # fixed, so the same seed gives the same weights on any CPU count
+    relative_levels: bool = True  # add lines relative to the in-band mean level (learn.data.model_inputs)
+
+
+def load_train_config(path, **overrides) -> TrainConfig:
+    """A [train] TOML (every key optional, typos refused); CLI overrides win."""
+    values = {}
+    if path is not None:
+        t = TomlTable(read_toml(path, "training config"), "", str(path))
+        d = TrainConfig()
+        for key in ("epochs", "batch_size", "patience", "seed", "width", "hidden", "threads"):
+            values[key] = t.integer(key, getattr(d, key), minimum=0 if key == "seed" else 1)
+        for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout"):
+            values[key] = t.number(key, getattr(d, key), minimum=0.0)
+        values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
+        relative = t.raw("relative_levels", d.relative_levels, "true or false")
+        if not isinstance(relative, bool):
+            raise t.fail("relative_levels", "must be true or false")
+        values["relative_levels"] = relative
+        if t.has("rpm_max_train"):
+            values["rpm_max_train"] = t.number("rpm_max_train", positive=True)
+        t.done()
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    cfg = TrainConfig(**values)
+    if abs(sum(cfg.fractions) - 1.0) > 1e-9:
+        raise InputError(f"{path}: fractions = {list(cfg.fractions)}: must sum to 1")
+    if not 0 <= cfg.dropout < 1:
+        raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
+    return cfg
+
+
+def _losses(out, cracked, depth, web, cfg: TrainConfig):
+    bce = nn.functional.binary_cross_entropy_with_logits(out["presence"], cracked)
+    m = cracked > 0.5
+    if m.any():
+        dep = pinball(out["depth"][m], depth[m])
+        loc = nn.functional.cross_entropy(out["location"][m], web[m])
+    else:
+        dep = loc = torch.zeros(())
+    total = cfg.weight_presence * bce + cfg.weight_depth * dep + cfg.weight_location * loc
+    return total, {"presence": bce.item(), "depth": dep.item(), "location": loc.item()}
+
+
+@torch.no_grad()
+def predict(model: CrackNet, x: np.ndarray, rpm: np.ndarray, batch: int = 1024) -> dict[str, np.ndarray]:
+    model.eval()
+    parts = [model(torch.from_numpy(x[i:i + batch]), torch.from_numpy(rpm[i:i + batch]))
+             for i in range(0, x.shape[0], batch)]
+    return {k: torch.cat([p[k] for p in parts]).numpy() for k in parts[0]}
+
+
+def fit_temperature(logits: np.ndarray, labels: np.ndarray) -> float:
+    """The T minimising the validation NLL of sigmoid(logit / T) (1-D, bounded search)."""
+    from scipy.optimize import minimize_scalar
+
+    z, y = logits.astype(np.float64), labels.astype(np.float64)
+
+    def nll(log_t):
+        s = z / math.exp(log_t)
+        return float(np.mean(np.logaddexp(0.0, s) - y * s))
+
+    return float(math.exp(minimize_scalar(nll, bounds=(-3.0, 3.0), method="bounded").x))
+
+
+def conformal_margin(q_low: np.ndarray, q_high: np.ndarray, y: np.ndarray, coverage: float = 0.9) -> float:
+    """CQR margin: the ⌈(n+1)·coverage⌉-th smallest max(q_low − y, y − q_high)."""
+    scores = np.sort(np.maximum(q_low - y, y - q_high))
+    n = scores.size
+    if n == 0:
+        return 0.0
+    k = min(n, math.ceil((n + 1) * coverage)) - 1
+    return float(scores[k])
+
+
+def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(), progress: bool = True) -> dict:
+    """Train on ``data`` (a complete dataset file); write ``out_dir/model.pt`` and friends."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    started = time.perf_counter()
+    table = read_table(data)
+    if len(table) < 20 or table.cracked.sum() < 5 or (~table.cracked).sum() < 5:
+        raise InputError(f"{data}: too few usable samples to train ({len(table)} ok, "
+                         f"{int(table.cracked.sum())} cracked)")
+    tr, va, te = split_indices(table, cfg.seed, cfg.fractions, cfg.rpm_max_train)
+    if tr.size == 0 or va.size == 0:
+        raise InputError(f"{data}: the split leaves no training or validation samples")
+    x_all = read_features(data, table.index, cfg.relative_levels)
+    norm = Normalizer.fit(x_all[tr], table.rpm[tr])
+    x, rpm = norm.apply(x_all, table.rpm)
+    cracked = table.cracked.astype(np.float32)
+    depth = table.depth.astype(np.float32)
+    web = np.maximum(table.web, 0)
+    mcfg = ModelConfig(channels=x.shape[1], half_orders=x.shape[2], webs=len(table.web_elements),
+                       width=cfg.width, hidden=cfg.hidden, dropout=cfg.dropout)
+    model = CrackNet(mcfg)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    tensors = [torch.from_numpy(a) for a in (x, rpm, cracked, depth)] + [torch.from_numpy(web.astype(np.int64))]
+    best, best_loss, best_epoch, history, stale = None, math.inf, -1, [], 0
+    for epoch in range(cfg.epochs):
+        model.train()
+        perm = torch.from_numpy(tr)[torch.randperm(tr.size, generator=gen)]
+        total, seen = 0.0, 0
+        for i in range(0, perm.numel(), cfg.batch_size):
+            b = perm[i:i + cfg.batch_size]
+            xb, rb, cb, db, wb = (t[b] for t in tensors)
+            loss, _ = _losses(model(xb, rb), cb, db, wb, cfg)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            total += loss.item() * b.numel()
+            seen += b.numel()
+        sched.step()
+        model.eval()
+        with torch.no_grad():
+            vb = torch.from_numpy(va)
+            val_loss, parts = _losses(model(*(t[vb] for t in tensors[:2])), *(t[vb] for t in tensors[2:]), cfg)
+        history.append({"epoch": epoch + 1, "train_loss": total / seen, "val_loss": float(val_loss), **{f"val_{k}": v for k, v in parts.items()}})
+        improved = float(val_loss) < best_loss - 1e-6
+        if improved:
+            best, best_loss, best_epoch, stale = copy.deepcopy(model.state_dict()), float(val_loss), epoch + 1, 0
+        else:
+            stale += 1
+        if progress:
+            print(f"epoch {epoch + 1:3d}/{cfg.epochs}  train {total / seen:.4f}  val {float(val_loss):.4f} "
+                  f"(presence {parts['presence']:.3f}, depth {parts['depth']:.4f}, location {parts['location']:.3f})"
+                  f"{'  *' if improved else ''}  {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
+        if stale >= cfg.patience:
+            break
+    model.load_state_dict(best)
+    pv = predict(model, x[va], rpm[va])
+    temperature = fit_temperature(pv["presence"], cracked[va])
+    cv = table.cracked[va]
+    margin = conformal_margin(pv["depth"][cv, 0], pv["depth"][cv, 2], depth[va][cv])
+    checkpoint = {
+        "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+        "state_dict": model.state_dict(), "model_config": mcfg.as_dict(), "normalizer": norm.state(),
+        "temperature": temperature, "depth_interval_margin": margin,
+        "dataset_sha256": dataset_hash(data), "dataset_schema_version": table.schema_version,
+        "dataset_path": str(Path(data).resolve()),
+        "channels": list(table.channels), "half_orders": int(table.half_orders),
+        "web_elements": list(table.web_elements), "train_config": _plain(asdict(cfg)),
+        "relative_levels": cfg.relative_levels,
+        "best_epoch": best_epoch, "history": history,
+    }
+    torch.save(checkpoint, out_dir / "model.pt")
+    np.savez(out_dir / "split.npz", train=table.index[tr], validation=table.index[va], test=table.index[te])
+    (out_dir / "history.json").write_text(json.dumps(history, indent=1))
+    return {"model": str(out_dir / "model.pt"), "best_epoch": best_epoch, "epochs_run": len(history),
+            "val_loss": best_loss, "temperature": temperature, "depth_interval_margin": margin,
+            "train": int(tr.size), "validation": int(va.size), "test": int(te.size),
+            "seconds": time.perf_counter() - started}
+
+
+def _plain(d: dict) -> dict:
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+def load_model(path: str | Path) -> tuple[CrackNet, dict]:
+    """A checkpoint back into a model (eval mode) and its metadata; one-line errors otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"--model {path}: no such file")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for a foreign or damaged file
+        raise InputError(f"--model {path}: not a crankcrack model checkpoint ({type(exc).__name__})") from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise InputError(f"--model {path}: not a crankcrack model checkpoint")
+    if ckpt.get("version") != CHECKPOINT_VERSION:
+        raise InputError(f"--model {path}: checkpoint version {ckpt.get('version')}, this crankcrack reads {CHECKPOINT_VERSION}")
+    model = CrackNet(ModelConfig(**ckpt["model_config"]))
+    model.load_state_dict(ckpt["state_dict"])
+    model.eval()
+    return model, ckpt

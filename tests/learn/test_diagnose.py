@@ -1,0 +1,95 @@
+"""Diagnosis of a measured signal (learn/diagnose.py): lines as the generator's, one-line errors."""
+
+import h5py
+import numpy as np
+import pytest
+
+from learn.diagnose import measured_lines
+from simulate.cli import main
+
+CHANNELS = ("torsion", "axial", "bending_y", "bending_z", "bending_y_fixed", "bending_z_fixed")
+
+
+def stored_signal(path, i=0):
+    with h5py.File(path, "r") as f:
+        sig = f["signals"][i].astype(float)
+        rpm = float(f["params/rpm"][i])
+        lines = f["spectra"][i].astype(float)
+    return sig, rpm, lines
+
+
+def test_lines_of_a_periodic_record_equal_the_generators(learnable):
+    """Three whole cycles of the stored clean cycle (no noise in this file) give back the stored
+    lines: resampling + rectangular window on whole cycles is the exact line of §7."""
+    sig, rpm, lines = stored_signal(learnable)
+    per_cycle = sig.shape[1]
+    fs = per_cycle * rpm / 120.0
+    signals = {c: np.tile(sig[i], 3) for i, c in enumerate(CHANNELS)}
+    got = measured_lines(signals, fs, rpm, CHANNELS, lines.shape[1])
+    assert np.max(np.abs(got - lines) / lines.max(axis=1, keepdims=True)) < 1e-4
+
+
+@pytest.fixture(scope="module")
+def model(learnable, tmp_path_factory):
+    from learn.train import TrainConfig, train
+
+    out = tmp_path_factory.mktemp("diag")
+    train(learnable, out, TrainConfig(epochs=2, width=4, hidden=8), progress=False)
+    return out / "model.pt"
+
+
+def write_npz(path, sig, fs, drop=None, nan=False, cycles=3):
+    data = {c: np.tile(sig[i], cycles) for i, c in enumerate(CHANNELS) if c != drop}
+    if nan:
+        data["axial"][5] = np.nan
+    np.savez(path, sample_rate_hz=fs, **data)
+    return path
+
+
+def test_diagnose_prints_a_verdict(model, learnable, tmp_path, capsys):
+    sig, rpm, _ = stored_signal(learnable)
+    fs = sig.shape[1] * rpm / 120.0
+    npz = write_npz(tmp_path / "rec.npz", sig, fs)
+    assert main(["diagnose", "--model", str(model), "--signal", str(npz), "--rpm", str(rpm), "--json"]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)
+    assert 0 <= out["presence_probability"] <= 1 and out["cycles_used"] == 3
+    assert [w["element"] for w in out["webs"]] in ([16, 23], [23, 16])  # the smoke protocol has two webs
+    assert sum(w["probability"] for w in out["webs"]) == pytest.approx(1.0)
+    lo, hi = out["depth_interval_90"]
+    assert lo <= hi
+    csv = tmp_path / "rec.csv"
+    t = np.arange(sig.shape[1] * 2) / fs
+    cols = np.column_stack([t] + [np.tile(sig[i], 2) for i in range(len(CHANNELS))])
+    np.savetxt(csv, cols, delimiter=",", header=",".join(("time_s",) + CHANNELS), comments="")
+    assert main(["diagnose", "--model", str(model), "--signal", str(csv), "--rpm", str(rpm)]) == 0
+    assert "crack probability" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("case,message", [
+    ("low_rate", "sample rate"), ("short", "shorter than one engine cycle"),
+    ("missing", "channel 'bending_z' is missing"), ("nan", "NaN"), ("rpm", "--rpm"), ("suffix", ".npz or .csv"),
+])
+def test_diagnose_bad_input_is_one_line_exit_2(model, learnable, tmp_path, capsys, case, message):
+    sig, rpm, _ = stored_signal(learnable)
+    fs = sig.shape[1] * rpm / 120.0
+    path = tmp_path / "rec.npz"
+    rpm_arg = rpm
+    if case == "low_rate":  # every other sample, but told it is at a quarter of the rate
+        write_npz(path, sig[:, ::4], fs / 8)
+    elif case == "short":
+        np.savez(path, sample_rate_hz=fs, **{c: sig[i, : sig.shape[1] // 2] for i, c in enumerate(CHANNELS)})
+    elif case == "missing":
+        write_npz(path, sig, fs, drop="bending_z")
+    elif case == "nan":
+        write_npz(path, sig, fs, nan=True)
+    elif case == "rpm":
+        write_npz(path, sig, fs)
+        rpm_arg = -5.0
+    else:
+        path = tmp_path / "rec.txt"
+        path.write_text("x")
+    code = main(["diagnose", "--model", str(model), "--signal", str(path), "--rpm", str(rpm_arg)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and err.count("\n") == 0, err

@@ -1,0 +1,136 @@
+"""Training, checkpoints and evaluation (learn/train.py, evaluate.py) on a small learnable dataset."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from learn.data import Normalizer, SpectraDataset, read_features, read_table, split_indices
+from learn.evaluate import evaluate
+from learn.metrics import METRIC_KEYS
+from learn.train import TrainConfig, conformal_margin, fit_temperature, load_model, predict, train
+from simulate.cli import main
+from simulate.errors import InputError
+
+TINY = TrainConfig(epochs=25, patience=25, batch_size=32, width=8, hidden=32, seed=3)
+
+
+@pytest.fixture(scope="module")
+def run(learnable, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    summary = train(learnable, out, TINY, progress=False)
+    return out, summary
+
+
+def test_splits_are_by_simulation_stratified_and_speed_split_respects_rpm(learnable):
+    t = read_table(learnable)
+    tr, va, te = split_indices(t, 0)
+    assert not (set(tr) & set(va) or set(tr) & set(te) or set(va) & set(te))
+    assert len(tr) + len(va) + len(te) == len(t)
+    for part in (tr, va, te):
+        assert t.cracked[part].any() and (~t.cracked[part]).any()
+    tr, va, te = split_indices(t, 0, rpm_max_train=1800.0)
+    assert np.all(t.rpm[tr] <= 1800) and np.all(t.rpm[va] <= 1800) and np.all(t.rpm[te] > 1800)
+
+
+def test_lazy_dataset_equals_chunked_read_and_normaliser_uses_train_only(learnable):
+    t = read_table(learnable)
+    tr, va, _ = split_indices(t, 0)
+    x = read_features(learnable, t.index)
+    norm = Normalizer.fit(x[tr], t.rpm[tr])
+    assert np.allclose(norm.mean, x[tr].mean(axis=0)) and not np.allclose(norm.mean, x.mean(axis=0))
+    ds = SpectraDataset(t, va, norm)
+    xn, rn = norm.apply(x[va], t.rpm[va])
+    for i in (0, len(va) - 1):
+        item = ds[i]
+        assert np.allclose(item[0].numpy(), xn[i]) and float(item[1]) == pytest.approx(float(rn[i]))
+        assert float(item[2]) == float(t.cracked[va[i]])
+    loader = torch.utils.data.DataLoader(ds, batch_size=8, num_workers=2)  # file opened per worker
+    batch = next(iter(loader))
+    assert torch.allclose(batch[0], torch.from_numpy(xn[:8]))
+
+
+def test_tiny_model_beats_chance_on_held_out_simulations(run, learnable):
+    out, summary = run
+    model, ckpt = load_model(out / "model.pt")
+    t = read_table(learnable)
+    split = np.load(out / "split.npz")
+    pos = np.searchsorted(t.index, split["test"])
+    x, r = Normalizer.from_state(ckpt["normalizer"]).apply(read_features(learnable, t.index[pos], ckpt.get("relative_levels", False)), t.rpm[pos])
+    from sklearn.metrics import roc_auc_score
+
+    auc = roc_auc_score(t.cracked[pos], predict(model, x, r)["presence"])
+    assert auc > 0.85, auc  # chance is 0.5; the cracks are visible above k = 40 here
+    assert ckpt["dataset_schema_version"] == 1 and len(ckpt["dataset_sha256"]) == 64
+    assert set(ckpt) >= {"state_dict", "model_config", "normalizer", "temperature", "depth_interval_margin"}
+
+
+def test_same_data_and_seed_give_identical_weights(run, learnable, tmp_path):
+    again = train(learnable, tmp_path, TINY, progress=False)
+    a = torch.load(run[0] / "model.pt", weights_only=True)["state_dict"]
+    b = torch.load(tmp_path / "model.pt", weights_only=True)["state_dict"]
+    assert again["best_epoch"] == run[1]["best_epoch"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_evaluate_writes_every_metric_with_intervals_and_figures(run, learnable, tmp_path):
+    out, _ = run
+    m = evaluate(out / "model.pt", learnable, tmp_path, resamples=20, progress=False)
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(saved["baselines"]) == {"threshold", "gradient_boosting", "logistic"}
+    for block in [saved["model"], *saved["baselines"].values()]:
+        assert set(METRIC_KEYS) <= set(block) and set(block["ci95"]) == set(METRIC_KEYS)
+    assert saved["baselines"]["threshold"]["depth_mae_pct"] is None  # no such output
+    assert saved["model"]["depth_interval_coverage_90"] is not None
+    assert m["test"]["same_file_test_split"] is True
+    for name in ("roc_by_depth", "pod", "depth_parity", "location_confusion", "reliability", "metrics_by_speed"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 1000
+
+
+def test_calibration_helpers_against_closed_forms():
+    rng = np.random.default_rng(0)
+    z = rng.standard_normal(20000) * 3.0
+    y = (rng.uniform(size=z.size) < 1 / (1 + np.exp(-z / 2.0))).astype(float)  # true temperature 2
+    assert fit_temperature(z, y) == pytest.approx(2.0, rel=0.05)
+    lo, hi, truth = np.zeros(999), np.zeros(999), np.arange(1, 1000) / 1000.0
+    # scores = truth: the ⌈(n+1)·0.9⌉-th smallest of 0.001..0.999 is 0.900
+    assert conformal_margin(lo, hi, truth, 0.9) == pytest.approx(0.9)
+
+
+def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f["spectra"] = np.zeros((3, 2, 2))
+    assert main(["train", "--data", str(foreign), "--out", str(tmp_path / "r")]) == 2
+    assert "not a crankcrack dataset" in capsys.readouterr().err
+    partial = tmp_path / "partial.h5"
+    partial.write_bytes(learnable.read_bytes())
+    with h5py.File(partial, "r+") as f:
+        f.attrs["complete"] = False
+    assert main(["train", "--data", str(partial), "--out", str(tmp_path / "r")]) == 2
+    assert "incomplete dataset" in capsys.readouterr().err
+    not_model = tmp_path / "model.pt"
+    not_model.write_text("hello")
+    assert main(["evaluate", "--model", str(not_model), "--data", str(learnable), "--out", str(tmp_path / "e")]) == 2
+    assert "not a crankcrack model checkpoint" in capsys.readouterr().err
+    torch.save({"format": "other"}, not_model)
+    with pytest.raises(InputError, match="not a crankcrack model"):
+        load_model(not_model)
+    bad_cfg = tmp_path / "t.toml"
+    bad_cfg.write_text("epoch = 3\n")
+    assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(bad_cfg)]) == 2
+    assert "epoch" in capsys.readouterr().err
+
+
+def test_shipped_training_configs_load():
+    from pathlib import Path
+
+    from learn.train import load_train_config
+
+    configs = Path(__file__).resolve().parents[2] / "data" / "configs"
+    default = load_train_config(configs / "train_default.toml")
+    assert default == TrainConfig()  # the file states the defaults
+    speed = load_train_config(configs / "train_speed_extrapolation.toml", epochs=3)
+    assert speed.rpm_max_train == 2400.0 and speed.epochs == 3
