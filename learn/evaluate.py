@@ -127,7 +127,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
 
     prob = expit(pt["presence"] / temp)
     q = pt["depth"]
-    methods["model"] = Scored(pt["presence"], pt["presence"] > thr, prob, q[:, 1],
+    methods["model"] = Scored(pt["presence"], pt["presence"] > thr, prob, np.maximum(q[:, 1], 0.0),
                               (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin), pt["location"].argmax(1))
 
     # Baseline 1: R_c threshold on the best validation channel.
@@ -143,8 +143,10 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     from sklearn.ensemble import HistGradientBoostingClassifier, HistGradientBoostingRegressor
     from sklearn.linear_model import LogisticRegression
 
+    # The baselines see the log half-order amplitudes and rpm, as the issue defines them (not the
+    # model's extra relative-level rows, which would double their fitting time).
     xtr_n, rtr_n = norm.apply(x_train_all[tr], train_table.rpm[tr])
-    f_tr, f_va, f_te = _flat(xtr_n, rtr_n), _flat(xv, rv), _flat(xt, rt)
+    f_tr, f_va, f_te = _flat(xtr_n[:, :n_ch], rtr_n), _flat(xv[:, :n_ch], rv), _flat(xt[:, :n_ch], rt)
     y_tr, c_tr = train_table.cracked[tr], train_table.cracked[tr]
     d_tr, w_tr = train_table.depth[tr], train_table.web[tr]
     say("  fitting gradient boosting …")

@@ -51,7 +51,9 @@ def write_figures(out_dir: Path, methods: dict, t: dict, per_speed: list[dict], 
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     c = cracked
     lo, hi = model.interval
-    ax.errorbar(100 * depth[c], 100 * model.depth[c], yerr=[100 * (model.depth[c] - lo[c]), 100 * (hi[c] - model.depth[c])],
+    below = np.maximum(model.depth[c] - lo[c], 0.0)  # the median may sit at the clipped bound
+    above = np.maximum(hi[c] - model.depth[c], 0.0)
+    ax.errorbar(100 * depth[c], 100 * model.depth[c], yerr=[100 * below, 100 * above],
                 fmt=".", ms=2, elinewidth=0.3, alpha=0.5)
     ax.plot([0, 50], [0, 50], "k:")
     ax.set_xlabel("true a/h (%)")

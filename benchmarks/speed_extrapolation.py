@@ -1,0 +1,53 @@
+"""Speed extrapolation (issue 7, held-out set (b)): presence AUC (a/h ≥ 10%) of a model trained
+below rpm_max_train on the speeds above it, next to a random-split model's AUC on its own test
+split and on the test samples of that split above rpm_max_train.
+
+    python benchmarks/speed_extrapolation.py runs/model6k/model.pt runs/model6k_speed/model.pt
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from sklearn.metrics import roc_auc_score
+
+from learn.data import Normalizer, read_features, read_table
+from learn.train import load_model, predict
+
+
+def test_scores(model_path):
+    model, ckpt = load_model(model_path)
+    data = ckpt["dataset_path"]
+    t = read_table(data)
+    rows = np.load(Path(model_path).parent / "split.npz")["test"]
+    pos = np.searchsorted(t.index, rows)
+    x, r = Normalizer.from_state(ckpt["normalizer"]).apply(
+        read_features(data, rows, ckpt.get("relative_levels", False)), t.rpm[pos])
+    return t, pos, predict(model, x, r)["presence"], ckpt
+
+
+def auc10(t, pos, score, mask=None):
+    keep = (~t.cracked[pos] | (t.depth[pos] >= 0.1)) & (True if mask is None else mask)
+    return roc_auc_score(t.cracked[pos][keep], score[keep]), int(keep.sum())
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("random_split_model")
+    p.add_argument("speed_split_model")
+    args = p.parse_args()
+    t, pos, s, _ = test_scores(args.random_split_model)
+    t2, pos2, s2, ck2 = test_scores(args.speed_split_model)
+    limit = ck2["train_config"]["rpm_max_train"]
+    a_all, n_all = auc10(t, pos, s)
+    a_high, n_high = auc10(t, pos, s, t.rpm[pos] > limit)
+    a_ext, n_ext = auc10(t2, pos2, s2)
+    print(f"random split, its test split:            AUC(a/h ≥ 10%) {a_all:.3f} ({n_all} simulations)")
+    print(f"random split, its test samples > {limit:.0f} rpm: AUC {a_high:.3f} ({n_high})")
+    print(f"trained ≤ {limit:.0f} rpm, tested above:       AUC {a_ext:.3f} ({n_ext})")
+    print(f"speed-extrapolation drop: {a_all - a_ext:+.3f} vs the random split's whole test set, "
+          f"{a_high - a_ext:+.3f} vs its test samples at the same speeds (target ≤ 0.02)")
+
+
+if __name__ == "__main__":
+    main()
