@@ -180,18 +180,23 @@ def _journal_chunks(journal: Path, config: DatasetConfig) -> dict[int, Path]:
 # ----------------------------------------------------------------------------- runs
 
 
-def _executor_results(config: DatasetConfig, todo: list[int], workers: int, scheduler: str | None,
-                      store_signals: bool):
+def _connect(scheduler: str):
+    """A Dask client for ``scheduler``, or one InputError line (checked before any file is made)."""
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - distributed is a dependency
+        raise InputError("--scheduler needs the 'distributed' package (pip install distributed)") from None
+    try:
+        return Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+
+
+def _executor_results(config: DatasetConfig, todo: list[int], workers: int, client, store_signals: bool):
     """Yield (chunk number, arrays) as chunks finish; at most two chunks per worker in flight."""
-    if scheduler:
-        try:
-            from distributed import Client, as_completed
-        except ImportError:  # pragma: no cover - distributed is a dependency
-            raise InputError("--scheduler needs the 'distributed' package (pip install distributed)") from None
-        try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    if client is not None:
+        from distributed import as_completed
+
         with client:
             slots = max(1, 2 * sum(client.nthreads().values()))
             futures = [client.submit(simulate_chunk, config, n, store_signals, pure=False) for n in todo[:slots]]
@@ -261,7 +266,8 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
                          "choose another file or delete it")
     elif resume:
         raise InputError(f"--resume: nothing to resume at {out} (no file, no journal)")
-    else:
+    client = _connect(scheduler) if scheduler else None  # a bad address leaves no file behind
+    if not journal.is_dir():
         journal.mkdir()
         (journal / _JOURNAL_ID).write_text(identity)
 
@@ -286,7 +292,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
                file=sys.stderr, disable=not progress, smoothing=0.05, mininterval=1.0)
     try:
         with h5py.File(out, "r+") as f:
-            for number, arrays in _executor_results(config, todo, workers, scheduler, store_signals):
+            for number, arrays in _executor_results(config, todo, workers, client, store_signals):
                 _save_chunk(journal, number, arrays)
                 write_chunk(f, config, number, arrays)
                 failed = arrays["meta/status"] == FAILED

@@ -247,3 +247,11 @@ def test_samples_override_gives_the_first_samples_of_the_full_run(serial_run, tm
     assert_identical(part, {key: value[:8] for key, value in full.items()})
     with h5py.File(out, "r") as f, h5py.File(serial_run[0], "r") as g:
         assert f.attrs["config_sha256"] != g.attrs["config_sha256"]  # a resume cannot mix them
+
+
+def test_unreachable_scheduler_is_one_line_and_leaves_no_file(tmp_path, capsys):
+    out = tmp_path / "x.h5"
+    assert main(["generate", str(SMOKE), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "cannot connect" in err and err.count("\n") == 0
+    assert not out.exists() and not journal_path(out).exists()
