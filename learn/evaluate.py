@@ -96,7 +96,9 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     pos_of = {row: i for i, row in enumerate(train_table.index)}
     tr = np.array([pos_of[r] for r in split["train"]])
     va = np.array([pos_of[r] for r in split["validation"]])
-    same_file = dataset_hash(data_path) == ckpt["dataset_sha256"]
+    # The training file was just hashed; hash the test file only when it is another file.
+    same_file = (Path(data_path).resolve() == train_path.resolve()
+                 or dataset_hash(data_path) == ckpt["dataset_sha256"])
     if same_file:
         test_pos = np.array([pos_of[r] for r in split["test"]])
         if test_pos.size == 0:
@@ -147,17 +149,17 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     # model's extra relative-level rows, which would double their fitting time).
     xtr_n, rtr_n = norm.apply(x_train_all[tr], train_table.rpm[tr])
     f_tr, f_va, f_te = _flat(xtr_n[:, :n_ch], rtr_n), _flat(xv[:, :n_ch], rv), _flat(xt[:, :n_ch], rt)
-    y_tr, c_tr = train_table.cracked[tr], train_table.cracked[tr]
+    c_tr = train_table.cracked[tr]
     d_tr, w_tr = train_table.depth[tr], train_table.web[tr]
     say("  fitting gradient boosting …")
-    gb = HistGradientBoostingClassifier(max_iter=200, random_state=0).fit(f_tr, y_tr)
+    gb = HistGradientBoostingClassifier(max_iter=200, random_state=0).fit(f_tr, c_tr)
     gb_depth = HistGradientBoostingRegressor(max_iter=200, random_state=0).fit(f_tr[c_tr], d_tr[c_tr])
     gb_loc = HistGradientBoostingClassifier(max_iter=100, random_state=0).fit(f_tr[c_tr], w_tr[c_tr])
     s_va, s_te = gb.predict_proba(f_va)[:, 1], gb.predict_proba(f_te)[:, 1]
     methods["gradient_boosting"] = Scored(s_te, s_te > _alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
                                           gb_depth.predict(f_te), None, gb_loc.predict(f_te))
     say("  fitting logistic regression …")
-    lr = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr, y_tr)
+    lr = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr, c_tr)
     lr_loc = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr[c_tr], w_tr[c_tr])
     s_va, s_te = lr.predict_proba(f_va)[:, 1], lr.predict_proba(f_te)[:, 1]
     methods["logistic"] = Scored(s_te, s_te > _alarm_threshold(s_va[~train_table.cracked[va]]), s_te,

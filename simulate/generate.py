@@ -90,10 +90,8 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
         status, reason = FAILED, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     noisy, noise_rms = add_noise(spectra, healthy if healthy is not None else spectra, draw.snr_db,
                                  draw.noise_rng(config.seed))
-    if status != OK:
-        noisy, noise_rms, signals = np.full((n_ch, n_k), np.nan), np.full(n_ch, np.nan), signals
-        if store_signals:
-            signals = np.full((n_ch, signal_samples(config)), np.nan)
+    if status != OK:  # a failed sample is never data: its spectra and signals stay NaN
+        noisy, noise_rms = np.full((n_ch, n_k), np.nan), np.full(n_ch, np.nan)
     seed_word = np.random.SeedSequence(config.seed, spawn_key=(draw.index,)).generate_state(1, np.uint64)[0]
     out = {
         "spectra": noisy, "labels/crack_present": int(draw.cracked), "labels/depth_ratio": draw.depth_ratio,
