@@ -17,22 +17,29 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# The whole pipeline on a small dataset, with progress all the way; ~10 minutes on 2 cores
+# (measured figures in README.md). Rerunning it reuses the finished dataset.
+CC := $(VENV)/bin/crankcrack
 demo: $(STAMP)
-	@mkdir -p runs/demo
-	$(VENV)/bin/crankcrack modes --crankshaft data/crankshafts/paper_4cyl.toml --supports free --count 8 --compare-paper
-	@echo
-	$(VENV)/bin/crankcrack modes --crankshaft data/crankshafts/paper_4cyl.toml --supports bearings --count 8 --compare-paper
-	@echo
-	$(VENV)/bin/crankcrack crack-sweep --crankshaft data/crankshafts/single_cylinder.toml --crack-element 5 --depths 0:0.6:0.1 --plot runs/demo/fig6_single_cylinder.png
-	@echo
-	$(VENV)/bin/crankcrack simulate --crankshaft data/crankshafts/paper_4cyl.toml --rpm 1500 --crack 16:0.2 --out runs/demo/crack16_20pct.h5 --plot runs/demo/crack16_20pct_spectra.png
-	@echo
-	OMP_NUM_THREADS=1 $(VENV)/bin/crankcrack generate data/configs/demo.toml --out runs/demo/demo.h5 --workers 2
+	@mkdir -p runs/demo reports
+	@echo "== [1/7] the paper crankshaft against its Table 3 (free-free)"
+	$(CC) modes --crankshaft data/crankshafts/paper_4cyl.toml --supports free --count 8 --compare-paper
+	@echo "== [2/7] a 600-simulation realistic dataset (data/configs/demo.toml)"
+	OMP_NUM_THREADS=1 $(CC) generate data/configs/demo.toml --out runs/demo/demo.h5 --workers 2
+	@echo "== [3/7] how separable is it? (crack index and best single line, per depth band)"
 	$(PY) benchmarks/crack_separability.py runs/demo/demo.h5
+	@echo "== [4/7] training the classifier"
+	$(CC) train --data runs/demo/demo.h5 --out runs/demo/model --config data/configs/train_default.toml
+	@echo "== [5/7] evaluating it and the baselines on the held-out simulations"
+	$(CC) evaluate --model runs/demo/model/model.pt --data runs/demo/demo.h5 --out runs/demo/eval
+	@echo "== [6/7] physics report (runs the CLIs it reads, then the notebook)"
+	$(CC) report physics --inputs runs/demo/physics --dataset runs/demo/demo.h5 --out reports/physics_report.html
+	@echo "== [7/7] model report"
+	$(CC) report model --model runs/demo/model/model.pt --eval runs/demo/eval --out reports/model_report.html
 	@echo
-	$(VENV)/bin/crankcrack train --data runs/demo/demo.h5 --out runs/demo/model --config data/configs/train_default.toml
-	$(VENV)/bin/crankcrack evaluate --model runs/demo/model/model.pt --data runs/demo/demo.h5 --out runs/demo/eval
-	@echo "demo outputs are in runs/demo/"
+	@echo "demo done. Reports: $(CURDIR)/reports/physics_report.html"
+	@echo "                    $(CURDIR)/reports/model_report.html"
+	@echo "Data, model and evaluation: $(CURDIR)/runs/demo/"
 
 # CalculiX for the solid-FE check; without it (no root, no network) that one test is skipped.
 solid-tools:

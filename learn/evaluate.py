@@ -13,7 +13,9 @@ its validation split — never on the test data:
 
 ``metrics.json``: ``{"model": M, "baselines": {...}, "comparison": ..., "per_speed_bin": ...}``,
 each M with the keys of :data:`learn.metrics.METRIC_KEYS` and ``ci95`` from bootstrapping the
-test simulations.
+test simulations. ``predictions.csv``: one row per test simulation (its row in the test file, the
+labels, and every method's score and the model's full output), so a report can find and plot the
+worst failures without re-running anything.
 """
 
 from __future__ import annotations
@@ -114,7 +116,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     x_test = read_features(data_path, test_table.index[test_pos], relative)
     n_ch = len(test_table.channels)
     t = {"cracked": test_table.cracked[test_pos], "depth": test_table.depth[test_pos],
-         "web": test_table.web[test_pos], "rpm": test_table.rpm[test_pos]}
+         "web": test_table.web[test_pos], "rpm": test_table.rpm[test_pos], "snr_db": test_table.snr_db[test_pos]}
     if t["cracked"].all() or not t["cracked"].any():
         raise InputError(f"--data {data_path}: the test set needs healthy and cracked simulations")
     methods: dict[str, Scored] = {}
@@ -174,15 +176,40 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
                "comparison": {"model_minus_gradient_boosting": comparison},
                "per_speed_bin": per_speed,
                "test": {"file": str(data_path), "simulations": int(test_pos.size),
-                        "cracked": int(t["cracked"].sum()), "same_file_test_split": same_file},
+                        "cracked": int(t["cracked"].sum()), "same_file_test_split": same_file,
+                        # a90/95 above this is the POD fit extrapolated past every tested crack
+                        "deepest_crack": float(t["depth"][t["cracked"]].max())},
                "threshold_channel": test_table.channels[best]}
     (out_dir / "metrics.json").write_text(json.dumps(_finite(metrics), indent=1))
+    write_predictions(out_dir / "predictions.csv", test_table.index[test_pos], t, test_table.web_elements, methods)
     if figures:
         from .figures import write_figures
 
         write_figures(out_dir, methods, t, per_speed, test_table.web_elements)
     say(f"evaluate: done in {time.perf_counter() - started:.0f} s → {out_dir / 'metrics.json'}")
     return metrics
+
+
+PREDICTION_COLUMNS = ("row", "crack_present", "depth_ratio", "web_element", "rpm_measured", "snr_db",
+                      "model_probability", "model_alarm", "model_depth", "model_depth_low", "model_depth_high",
+                      "model_web_element", "threshold_score", "gradient_boosting_score", "logistic_score")
+
+
+def write_predictions(path: Path, rows: np.ndarray, t: dict, web_elements, methods: dict) -> None:
+    """predictions.csv: per test simulation, labels and outputs (web as its element number, 0 healthy)."""
+    m = methods["model"]
+    webs = np.asarray((0,) + tuple(web_elements))
+    cols = {"row": rows, "crack_present": t["cracked"].astype(int), "depth_ratio": t["depth"],
+            "web_element": webs[t["web"] + 1], "rpm_measured": t["rpm"], "snr_db": t["snr_db"],
+            "model_probability": m.prob, "model_alarm": m.decision.astype(int), "model_depth": m.depth,
+            "model_depth_low": m.interval[0], "model_depth_high": m.interval[1],
+            "model_web_element": webs[m.location + 1], "threshold_score": methods["threshold"].score,
+            "gradient_boosting_score": methods["gradient_boosting"].score, "logistic_score": methods["logistic"].score}
+    table = np.column_stack([np.asarray(cols[k], np.float64) for k in PREDICTION_COLUMNS])
+    fmt = ["%d", "%d", "%.6g", "%d", "%.6g", "%.4g", "%.6g", "%d", "%.6g", "%.6g", "%.6g", "%d", "%.6g", "%.6g", "%.6g"]
+    tmp = path.with_suffix(".csv.tmp")
+    np.savetxt(tmp, table, fmt=fmt, delimiter=",", header=",".join(PREDICTION_COLUMNS), comments="")
+    tmp.replace(path)
 
 
 def _paired_difference(a: Scored, b: Scored, t, rng, resamples) -> dict:

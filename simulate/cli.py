@@ -598,7 +598,7 @@ def _cmd_generate(args) -> int:
         config = dataclasses.replace(config, samples=args.samples)
     try:
         summary = generate(config, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                           store_signals=args.store_signals, progress=not args.quiet)
+                           store_signals=args.store_signals, progress=not args.quiet, reuse=args.reuse)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; finished chunks are kept — rerun the same command to resume",
               file=sys.stderr)
@@ -648,8 +648,16 @@ def _cmd_evaluate(args) -> int:
             "location_top1_depth_ge_20pct", "ece", "depth_interval_coverage_90")
     print(f"{'method':<18}" + "".join(f"{k.replace('presence_', '').replace('_depth', '')[:16]:>18}" for k in keys))
     rows = {"model": m["model"], **m["baselines"]}
+    deepest = 100.0 * m["test"]["deepest_crack"]
+
+    def shown(key, value):
+        if value is None:
+            return "—"
+        if key == "pod_a90_95_pct" and value > deepest:  # the POD fit extrapolated past every tested crack
+            return f"> {deepest:.0f}"
+        return format(value, ".3f")
     for name, vals in rows.items():
-        print(f"{name:<18}" + "".join(f"{'—' if vals[k] is None else format(vals[k], '.3f'):>18}" for k in keys))
+        print(f"{name:<18}" + "".join(f"{shown(k, vals[k]):>18}" for k in keys))
     print(f"written: {Path(args.out) / 'metrics.json'} and figures")
     return 0
 
@@ -665,6 +673,36 @@ def _cmd_diagnose(args) -> int:
     print(f"crack probability {d['presence_probability']:.3f}; depth a/h {d['depth_ratio']:.3f} "
           f"(90% interval {lo:.3f}–{hi:.3f}); most likely webs: "
           + ", ".join(f"{w['element']} ({w['probability']:.2f})" for w in d["webs"]))
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from learn.report import execute_report, physics_inputs
+
+    notebook = args.notebook or args.kind
+    if args.kind == "physics":
+        inputs = Path(args.inputs)
+        if not args.reuse_inputs or not (inputs / "table3.json").is_file():
+            physics_inputs(inputs, progress=not args.quiet)
+        if args.dataset is not None and not Path(args.dataset).is_file():
+            raise InputError(f"--dataset {args.dataset}: no such file")
+        params = {"inputs_dir": Path(inputs), "dataset": Path(args.dataset) if args.dataset else "",
+                  "solid_dir": Path(args.solid)}
+    else:
+        for flag, value in (("--model", args.model), ("--eval", args.eval)):
+            if value is None:
+                raise InputError(f"report model: {flag} is required")
+        model, eval_dir = Path(args.model), Path(args.eval)
+        if not model.is_file():
+            raise InputError(f"--model {model}: no such file (a `crankcrack train` RUN_DIR/model.pt)")
+        if not (eval_dir / "metrics.json").is_file():
+            raise InputError(f"--eval {eval_dir}: no metrics.json there (run `crankcrack evaluate --out {eval_dir}` first)")
+        test = args.data or json.loads((eval_dir / "metrics.json").read_text())["test"]["file"]
+        if not Path(test).is_file():
+            raise InputError(f"--data {test}: no such file (the test data that {eval_dir} scored)")
+        params = {"model_path": model, "eval_dir": eval_dir, "test_data": Path(test)}
+    html = execute_report(notebook, params, args.out, progress=not args.quiet)
+    print(f"report: {html.resolve()}")
     return 0
 
 
@@ -766,6 +804,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--store-signals", action="store_true", help="also keep each sample's analysed cycle")
     p.add_argument("--samples", type=_positive_int, metavar="N",
                    help="only the protocol's first N samples (identical to those of the full run)")
+    p.add_argument("--reuse", metavar="PRIOR.h5",
+                   help="copy the samples a complete earlier run of the same protocol holds (e.g. a --samples "
+                        "prefix) instead of simulating them again; one chunk is re-simulated and must match")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_generate)
@@ -800,6 +841,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rpm", required=True, type=_float, help="engine speed during the record")
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=_cmd_diagnose)
+
+    p = sub.add_parser("report", help="execute a report notebook (notebooks/) to HTML",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("kind", choices=("physics", "model"),
+                   help="physics: Table 3, crack element, Fig. 6, Figs. 10–13, crack index; "
+                        "model: dataset, training, evaluation, baselines, worst failures")
+    p.add_argument("--out", required=True, metavar="REPORT.html", help="HTML page (the executed .ipynb goes beside it)")
+    p.add_argument("--inputs", default="runs/physics", metavar="DIR",
+                   help="physics: folder for the outputs of the CLI runs the report reads (made here)")
+    p.add_argument("--reuse-inputs", action="store_true", help="physics: keep the runs already in --inputs")
+    p.add_argument("--dataset", metavar="FILE.h5", help="physics: a realistic-protocol dataset for the crack-index scatter")
+    p.add_argument("--solid", default="benchmarks/solid_reference", metavar="DIR",
+                   help="physics: `validate-crack --json` outputs (solid-FE frequencies for the Fig. 6 analogue)")
+    p.add_argument("--model", metavar="RUN_DIR/model.pt", help="model: the trained model")
+    p.add_argument("--eval", metavar="EVAL_DIR", help="model: the folder `crankcrack evaluate` wrote")
+    p.add_argument("--data", metavar="TEST.h5", help="model: the test file (default: the one EVAL_DIR scored)")
+    p.add_argument("--notebook", metavar="PATH", help="another notebook with the same parameters")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(handler=_cmd_report)
     return parser
 
 

@@ -175,6 +175,59 @@ def _journal_chunks(journal: Path, config: DatasetConfig) -> dict[int, Path]:
     return found
 
 
+# ----------------------------------------------------------------------------- reuse of an earlier run
+
+
+def _chunk_arrays(f, config: DatasetConfig, store_signals: bool, rows: range) -> dict:
+    """One chunk's rows of every field of an open dataset file, as simulate_chunk returns them."""
+    out = {}
+    for field in fields(config, store_signals):
+        value = f[field.path][rows.start: rows.stop]
+        if field.path == "meta/failure_reason":
+            value = np.array([v.decode() if isinstance(v, bytes) else str(v) for v in value], dtype=object)
+        out[field.path] = value
+    return out
+
+
+def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], store_signals: bool) -> int:
+    """Journal the chunks of ``todo`` that a complete earlier run of the same protocol already holds.
+
+    Sample i depends only on the protocol and i (never on the sample count), so the first N samples
+    of a ``--samples N`` run are those of any longer run. The earlier file must carry the same
+    config text, chunk size, crankshaft and engine files, signal setting and package version, and
+    one of its chunks is simulated again and must match bit for bit: a file made by other code is
+    refused rather than mixed in. Returns the number of samples journaled.
+    """
+    from .dataset import open_dataset
+    from .runfile import package_version
+
+    with open_dataset(prior) as f:
+        a = f.attrs
+        checks = (("config", a.get("config_toml"), config.text),
+                  ("chunk size", int(a.get("chunk_size", -1)), config.chunk_size),
+                  ("crankshaft file", a.get("crankshaft_toml"), Path(config.crankshaft_file).read_text(encoding="utf-8")),
+                  ("engine file", a.get("engine_toml"), Path(config.engine_file).read_text(encoding="utf-8")),
+                  ("--store-signals setting", bool(a.get("store_signals")), store_signals),
+                  ("crankcrack version", a.get("crankcrack_version"), package_version()))
+        for what, theirs, ours in checks:
+            if theirs != ours:
+                raise InputError(f"--reuse {prior}: its {what} differs from this run's; it cannot be reused")
+        n_prior = int(a["n_samples"])
+        usable = [n for n in todo if config.chunk(n).stop <= n_prior]
+        if not usable:
+            return 0
+        probe = usable[0]
+        _, fresh = simulate_chunk(config, probe, store_signals)
+        stored = _chunk_arrays(f, config, store_signals, config.chunk(probe))
+        for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db"):
+            if not np.array_equal(fresh[key], stored[key], equal_nan=True):
+                raise InputError(f"--reuse {prior}: chunk {probe} simulated again gives other {key} "
+                                 "(made by other code); it cannot be reused")
+        for n in usable:
+            _save_chunk(journal, n, fresh if n == probe else _chunk_arrays(f, config, store_signals, config.chunk(n)))
+    return sum(len(config.chunk(n)) for n in usable)
+
+
 # ----------------------------------------------------------------------------- runs
 
 
@@ -229,8 +282,12 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
 
 
 def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
-             resume: bool = False, store_signals: bool = False, progress: bool = True) -> dict:
-    """Make (or finish) the dataset file ``out``; returns a summary (see the module docstring)."""
+             resume: bool = False, store_signals: bool = False, progress: bool = True,
+             reuse: str | Path | None = None) -> dict:
+    """Make (or finish) the dataset file ``out``; returns a summary (see the module docstring).
+
+    ``reuse``: a complete earlier file of the same protocol (e.g. a ``--samples`` prefix) whose
+    samples are copied instead of simulated again (:func:`reuse_chunks`)."""
     import h5py
     from tqdm import tqdm
 
@@ -269,6 +326,13 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
         journal.mkdir()
         (journal / _JOURNAL_ID).write_text(identity)
 
+    if reuse is not None:
+        if Path(reuse).resolve() == out.resolve():
+            raise InputError(f"--reuse {reuse}: that is the --out file itself")
+        missing = [n for n in range(config.n_chunks) if n not in _journal_chunks(journal, config)]
+        reused = reuse_chunks(Path(reuse), config, journal, missing, store_signals)
+        if progress:
+            print(f"reused {reused} samples of {reuse} (one chunk simulated again: identical)", file=sys.stderr)
     saved = _journal_chunks(journal, config)
     # The HDF5 file is rebuilt from the journal: after a crash it may be damaged anywhere.
     tmp = out.with_name(f".{out.name}.building")

@@ -9,10 +9,13 @@ from pathlib import Path
 
 import pytest
 
+from learn.train import TrainConfig, train
 from simulate.generate import generate
 from simulate.protocol import load_config
 
 ROOT = Path(__file__).resolve().parents[2]
+# A model small enough to train in seconds that still learns the learnable set.
+TINY = TrainConfig(epochs=25, patience=25, batch_size=32, width=8, hidden=32, seed=3)
 
 
 def learnable_config(tmp: Path, samples: int = 96) -> Path:
@@ -36,3 +39,11 @@ def learnable(tmp_path_factory):
     out = tmp / "learnable.h5"
     generate(config, out, workers=2, store_signals=True, progress=False)
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_run(learnable, tmp_path_factory):
+    """(RUN_DIR, training summary) of the tiny model trained on the learnable set."""
+    out = tmp_path_factory.mktemp("run")
+    summary = train(learnable, out, TINY, progress=False)
+    return out, summary

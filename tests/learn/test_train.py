@@ -14,14 +14,12 @@ from learn.train import TrainConfig, conformal_margin, fit_temperature, load_mod
 from simulate.cli import main
 from simulate.errors import InputError
 
-TINY = TrainConfig(epochs=25, patience=25, batch_size=32, width=8, hidden=32, seed=3)
+from .conftest import TINY
 
 
 @pytest.fixture(scope="module")
-def run(learnable, tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
-    summary = train(learnable, out, TINY, progress=False)
-    return out, summary
+def run(tiny_run):
+    return tiny_run
 
 
 def test_splits_are_by_simulation_stratified_and_speed_split_respects_rpm(learnable):
@@ -87,6 +85,16 @@ def test_evaluate_writes_every_metric_with_intervals_and_figures(run, learnable,
     assert m["test"]["same_file_test_split"] is True
     for name in ("roc_by_depth", "pod", "depth_parity", "location_confusion", "reliability", "metrics_by_speed"):
         assert (tmp_path / f"{name}.png").stat().st_size > 1000
+    # predictions.csv: one row per test simulation, labels from the file, outputs matching metrics.json
+    pred = np.genfromtxt(tmp_path / "predictions.csv", delimiter=",", names=True)
+    split = np.load(out / "split.npz")
+    assert np.array_equal(np.sort(pred["row"].astype(int)), np.sort(split["test"]))
+    with h5py.File(learnable, "r") as f:
+        rows = pred["row"].astype(int)
+        assert np.array_equal(pred["crack_present"], f["labels/crack_present"][:][rows])
+        assert np.array_equal(pred["web_element"], f["labels/crack_element"][:][rows])
+    from sklearn.metrics import roc_auc_score
+    assert roc_auc_score(pred["crack_present"], pred["model_probability"]) == pytest.approx(m["model"]["presence_auc"], abs=1e-4)
 
 
 def test_calibration_helpers_against_closed_forms():

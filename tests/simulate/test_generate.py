@@ -249,6 +249,43 @@ def test_samples_override_gives_the_first_samples_of_the_full_run(serial_run, tm
         assert f.attrs["config_sha256"] != g.attrs["config_sha256"]  # a resume cannot mix them
 
 
+def test_reuse_grows_a_prefix_into_the_same_file_as_a_fresh_run(serial_run, tmp_path, capsys, monkeypatch):
+    first = tmp_path / "first8.h5"
+    assert main(["generate", str(SMOKE), "--out", str(first), "--samples", "8", "--quiet"]) == 0
+    import simulate.generate as gen
+
+    simulated = []
+    real = gen.simulate_chunk
+    monkeypatch.setattr(gen, "simulate_chunk", lambda c, n, s=False: simulated.append(n) or real(c, n, s))
+    grown = tmp_path / "grown.h5"
+    assert main(["generate", str(SMOKE), "--out", str(grown), "--reuse", str(first), "--workers", "1", "--quiet"]) == 0
+    assert simulated == [0, 2]  # chunk 0 re-simulated as the check, chunk 2 new; chunk 1 copied
+    assert_identical(contents(grown), contents(serial_run[0]))
+    with h5py.File(grown, "r") as f, h5py.File(serial_run[0], "r") as g:
+        assert f.attrs["config_sha256"] == g.attrs["config_sha256"] and f.attrs["complete"]
+    capsys.readouterr()
+
+
+def test_reuse_refuses_a_file_of_another_protocol_or_other_code(serial_run, tmp_path, capsys, monkeypatch):
+    other = tmp_path / "other.toml"
+    other.write_text(SMOKE.read_text().replace("seed = 7", "seed = 8").replace('"../crankshafts/', f'"{ROOT}/data/crankshafts/'))
+    out = tmp_path / "x.h5"
+    assert main(["generate", str(other), "--out", str(out), "--reuse", str(serial_run[0]), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--reuse" in err and "its config differs" in err and "\n" not in err
+    import simulate.generate as gen
+
+    real = gen.simulate_chunk
+
+    def drifted(c, n, s=False):  # the code changed since the earlier file was made
+        number, arrays = real(c, n, s)
+        arrays["spectra"] = arrays["spectra"] * np.float32(1.0000001)
+        return number, arrays
+    monkeypatch.setattr(gen, "simulate_chunk", drifted)
+    with pytest.raises(InputError, match=r"chunk 0 simulated again gives other spectra"):
+        generate(load_config(SMOKE), tmp_path / "y.h5", reuse=serial_run[0], progress=False)
+
+
 def test_unreachable_scheduler_is_one_line_and_leaves_no_file(tmp_path, capsys):
     out = tmp_path / "x.h5"
     assert main(["generate", str(SMOKE), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9", "--quiet"]) == 2

@@ -1,0 +1,99 @@
+"""Report notebooks (learn/report.py, notebooks/): committed clean, executed headless on smoke data."""
+
+import json
+
+import nbformat
+import pytest
+
+from learn.evaluate import evaluate
+from learn.report import NOTEBOOKS, SPECTRA_DEPTHS, execute_report, physics_commands, spectra_run_name
+from simulate.cli import main
+from simulate.errors import InputError
+
+
+def executed_cells(path):
+    nb = nbformat.read(str(path), as_version=4)
+    return [c for c in nb.cells if c.cell_type == "code"]
+
+
+@pytest.mark.parametrize("kind", sorted(NOTEBOOKS))
+def test_committed_notebooks_carry_no_outputs_and_a_parameters_cell(kind):
+    nb = nbformat.read(str(NOTEBOOKS[kind]), as_version=4)
+    nbformat.validate(nb)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert all(c.outputs == [] and c.execution_count is None for c in code)
+    assert "parameters" in code[0].metadata.get("tags", [])
+
+
+def test_physics_commands_cover_every_run_the_notebook_reads(tmp_path):
+    outs = {str(a[a.index("--out") + 1]) for a, _ in physics_commands(tmp_path) if "--out" in a}
+    for harmonics, model in (("40", "default"), ("all", "default"), ("40", "linearized")):
+        for d in SPECTRA_DEPTHS:
+            assert str(tmp_path / spectra_run_name(harmonics, d, model)) in outs
+    stdout_files = {p.name for _, p in physics_commands(tmp_path) if p is not None}
+    assert stdout_files == {"table3.json", "fig6_default.json", "fig6_paper.json"}
+
+
+@pytest.mark.slow
+def test_physics_report_executes_on_smoke_data(learnable, tmp_path):
+    html = tmp_path / "physics_report.html"
+    assert main(["report", "physics", "--inputs", str(tmp_path / "physics"), "--dataset", str(learnable),
+                 "--out", str(html), "--quiet"]) == 0
+    assert html.stat().st_size > 100_000  # figures are embedded
+    cells = executed_cells(tmp_path / "physics_report.ipynb")
+    assert all(o.output_type != "error" for c in cells for o in c.outputs)
+    images = sum("image/png" in o.get("data", {}) for c in cells for o in c.outputs)
+    assert images >= 6  # Table 3, stiffness, Fig. 6, Figs. 10–13, R_c (a) and (b)
+    table3 = json.loads((tmp_path / "physics" / "table3.json").read_text())
+    assert table3["paper_table3"]["plane_sequence"] == table3["paper_table3"]["paper_plane_sequence"]
+
+
+@pytest.fixture(scope="module")
+def evaluated(tiny_run, learnable, tmp_path_factory):
+    out = tmp_path_factory.mktemp("eval")
+    evaluate(tiny_run[0] / "model.pt", learnable, out, resamples=10, progress=False)
+    return tiny_run[0] / "model.pt", out
+
+
+def test_model_report_executes_on_smoke_data(evaluated, tmp_path, capsys):
+    model, eval_dir = evaluated
+    html = tmp_path / "reports" / "model_report.html"
+    assert main(["report", "model", "--model", str(model), "--eval", str(eval_dir), "--out", str(html), "--quiet"]) == 0
+    assert str(html.resolve()) in capsys.readouterr().out
+    cells = executed_cells(html.with_suffix(".ipynb"))
+    assert all(o.output_type != "error" for c in cells for o in c.outputs)
+    text = html.read_text()
+    for figure in ("roc_by_depth.png", "pod.png", "depth_parity.png", "location_confusion.png", "reliability.png",
+                   "metrics_by_speed.png", "Missed cracks", "False alarms", "gradient_boosting"):
+        assert figure in text
+
+
+def test_a_failing_cell_is_one_error_naming_the_cell_and_leaves_no_html(tmp_path):
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("x = 1", metadata={"tags": ["parameters"]}),
+                nbformat.v4.new_code_cell("raise ValueError(f'bad value {x}')")]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    path = tmp_path / "broken.ipynb"
+    nbformat.write(nb, str(path))
+    html = tmp_path / "broken.html"
+    html.write_text("an old report")
+    with pytest.raises(InputError, match=r"broken.ipynb: the cell `raise ValueError\(f'bad value \{x\}'\)` failed — ValueError: bad value 7"):
+        execute_report(str(path), {"x": 7}, html, progress=False)
+    assert not html.exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["report", "model", "--out", "r.html"], "--model is required"),
+    (["report", "model", "--model", "missing.pt", "--eval", ".", "--out", "r.html"], "--model missing.pt: no such file"),
+    (["report", "physics", "--reuse-inputs", "--inputs", "INPUTS", "--dataset", "nope.h5", "--out", "r.html"],
+     "--dataset nope.h5: no such file"),
+    (["report", "physics", "--notebook", "nothere.ipynb", "--reuse-inputs", "--inputs", "INPUTS", "--out", "r.html"],
+     "notebook nothere.ipynb: not found"),
+])
+def test_report_bad_input_is_one_line_exit_2(argv, message, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "INPUTS").mkdir()
+    (tmp_path / "INPUTS" / "table3.json").write_text("{}")  # --reuse-inputs: no runs needed
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
