@@ -53,6 +53,7 @@ class TrainConfig:
     dropout: float = 0.1
     threads: int = 2  # fixed, so the same seed gives the same weights on any CPU count
     relative_levels: bool = True  # add lines relative to the in-band mean level (learn.data.model_inputs)
+    train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -72,6 +73,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
         values["relative_levels"] = relative
         if t.has("rpm_max_train"):
             values["rpm_max_train"] = t.number("rpm_max_train", positive=True)
+        if t.has("train_samples"):
+            values["train_samples"] = t.integer("train_samples", minimum=1)
         t.done()
     values.update({k: v for k, v in overrides.items() if v is not None})
     cfg = TrainConfig(**values)
@@ -137,6 +140,8 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         raise InputError(f"{data}: too few usable samples to train ({len(table)} ok, "
                          f"{int(table.cracked.sum())} cracked)")
     tr, va, te = split_indices(table, cfg.seed, cfg.fractions, cfg.rpm_max_train)
+    if cfg.train_samples is not None and cfg.train_samples < tr.size:
+        tr = np.sort(np.random.default_rng([cfg.seed, 1]).permutation(tr)[:cfg.train_samples])
     if tr.size == 0 or va.size == 0:
         raise InputError(f"{data}: the split leaves no training or validation samples")
     x_all = read_features(data, table.index, cfg.relative_levels)
