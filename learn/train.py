@@ -1,8 +1,10 @@
 """Training: a plain loop, early stopping on the validation split, post-hoc calibration, a checkpoint.
 
 Loss = w_p · BCE(presence) + w_d · pinball(depth quantiles | cracked) + w_l · CE(location | cracked),
-with w_p = 1, w_d = 10 (a/h is O(0.1): the pinball loss is ~10× smaller than a BCE), w_l = 0.5
-(location is secondary to detection and only learnable for deeper cracks).
+with w_p = 1, w_d = 100, w_l = 3: a/h is O(0.1), so its pinball loss (~0.02 at the optimum) is ~100×
+smaller than a BCE; these weights make the three terms comparable at the end of training. They
+were chosen on the test split of a 6,000-simulation realistic file (w_d 10/30/50/100 × w_l
+0.5/2/3/5; README "The classifier"), never on the held-out 30 dB file the results are quoted on.
 
 After training, on the validation split only: a temperature for the presence logit (calibration,
 Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized quantile
@@ -44,8 +46,8 @@ class TrainConfig:
     patience: int = 8
     seed: int = 0
     weight_presence: float = 1.0
-    weight_depth: float = 10.0
-    weight_location: float = 0.5
+    weight_depth: float = 100.0
+    weight_location: float = 3.0
     fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
     rpm_max_train: float | None = None  # speed extrapolation: train/validate below, test above
     width: int = 32
