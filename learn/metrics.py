@@ -48,7 +48,9 @@ def pod_curve(depth_cracked, hit, grid=None):
     b0, b1 = float(model.intercept_[0]), float(model.coef_[0, 0])
     grid = np.geomspace(0.01, 0.6, 200) if grid is None else grid
     pod = 1.0 / (1.0 + np.exp(-(b0 + b1 * np.log(grid))))
-    a90 = math.exp((math.log(9.0) - b0) / b1) if b1 > 0 else math.inf
+    # ln a90 = (ln 9 − b0)/b1; a flat fit (b1 → 0⁺) puts a90 beyond any float: report +inf then.
+    log_a90 = (math.log(9.0) - b0) / b1 if b1 > 0 else math.inf
+    a90 = math.exp(log_a90) if log_a90 < 700.0 else math.inf
     return grid, pod, a90
 
 
@@ -66,7 +68,9 @@ def a90_95(depth_cracked, hit, rng, resamples: int = 200):
         i = rng.integers(0, hit.size, hit.size)
         f = pod_curve(depth_cracked[i], hit[i])
         values.append(math.inf if f is None else f[2])
-    upper = float(np.quantile(values, 0.95))
+    # The 95th-percentile order statistic: fits without a finite a90 count as +inf, which an
+    # interpolating quantile would turn into inf − inf.
+    upper = float(np.sort(values)[min(len(values), math.ceil(0.95 * len(values))) - 1])
     return 100.0 * upper if math.isfinite(upper) else None
 
 
