@@ -95,6 +95,7 @@ def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, pr
     """
     import nbformat
     import papermill
+    from jupyter_client.kernelspec import NoSuchKernel
     from nbconvert import HTMLExporter
 
     notebook = NOTEBOOKS.get(kind_or_path, Path(kind_or_path))
@@ -110,6 +111,8 @@ def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, pr
         papermill.execute_notebook(str(notebook), str(executed), parameters=params, kernel_name="python3",
                                    cwd=str(ROOT), progress_bar=progress, log_output=False,
                                    extra_arguments=["--IPKernelApp.log_level=ERROR"])  # no TCP banner
+    except NoSuchKernel:
+        raise InputError("no 'python3' Jupyter kernel in this environment (pip install ipykernel)") from None
     except papermill.PapermillExecutionError as e:
         first = next((line for line in e.source.splitlines() if line.strip() and not line.startswith("#")), "")
         message = e.evalue.splitlines()[0] if e.evalue else ""
