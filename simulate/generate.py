@@ -331,7 +331,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
             raise InputError(f"--reuse {reuse}: that is the --out file itself")
         missing = [n for n in range(config.n_chunks) if n not in _journal_chunks(journal, config)]
         reused = reuse_chunks(Path(reuse), config, journal, missing, store_signals)
-        if progress:
+        if progress and reused:
             print(f"reused {reused} samples of {reuse} (one chunk simulated again: identical)", file=sys.stderr)
     saved = _journal_chunks(journal, config)
     # The HDF5 file is rebuilt from the journal: after a crash it may be damaged anywhere.
