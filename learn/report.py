@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import shlex
 import sys
 import time
@@ -31,9 +32,13 @@ NOTEBOOKS = {"physics": ROOT / "notebooks" / "physics_report.ipynb",
 
 # The paper's §7 setting (crack in web element 16, 1500 rpm) at the depths of its Figs. 10–13.
 SPECTRA_DEPTHS = (0.0, 0.02, 0.04, 0.1, 0.2, 0.4)
-PAPER_CRANKSHAFT = "data/crankshafts/paper_4cyl.toml"
+PAPER_CRANKSHAFT = "data/crankshafts/paper_4cyl.toml"  # in the checkout, whatever the working folder
 SINGLE_CYLINDER = "data/crankshafts/single_cylinder.toml"
-SOLID_REFERENCE = "benchmarks/solid_reference"
+
+
+def _checkout_file(path: str) -> str:
+    """A checkout file as a path relative to the working folder (so printed commands rerun as shown)."""
+    return os.path.relpath(ROOT / path)
 
 
 def spectra_run_name(harmonics: str, depth: float, crack_model: str = "default") -> str:
@@ -45,19 +50,20 @@ def spectra_run_name(harmonics: str, depth: float, crack_model: str = "default")
 def physics_commands(out_dir: Path, depths=SPECTRA_DEPTHS) -> list[tuple[list[str], Path | None]]:
     """The CLI calls behind the physics report: (argv, file that receives stdout or None)."""
     d = Path(out_dir)
+    paper, single = _checkout_file(PAPER_CRANKSHAFT), _checkout_file(SINGLE_CYLINDER)
     cmds: list[tuple[list[str], Path | None]] = [
-        (["modes", "--crankshaft", PAPER_CRANKSHAFT, "--supports", "free", "--count", "8", "--compare-paper",
+        (["modes", "--crankshaft", paper, "--supports", "free", "--count", "8", "--compare-paper",
           "--json"], d / "table3.json"),
     ]
     for model in ("default", "paper"):
-        cmds.append((["crack-sweep", "--crankshaft", SINGLE_CYLINDER, "--crack-element", "5", "--depths",
+        cmds.append((["crack-sweep", "--crankshaft", single, "--crack-element", "5", "--depths",
                       "0:0.6:0.05", "--count", "4", "--supports", "free", "--crack-model", model, "--json"],
                      d / f"fig6_{model}.json"))
     # The default element under both excitations, and physics.md's own element (`linearized`, the
     # one its T7.3 prototype figures were computed with) under the paper's.
     for harmonics, model in (("40", "default"), ("all", "default"), ("40", "linearized")):
         for depth in depths:
-            cmds.append((["simulate", "--crankshaft", PAPER_CRANKSHAFT, "--rpm", "1500", "--crack", f"16:{depth:g}",
+            cmds.append((["simulate", "--crankshaft", paper, "--rpm", "1500", "--crack", f"16:{depth:g}",
                           "--crack-model", model, "--harmonics", harmonics,
                           "--out", str(d / spectra_run_name(harmonics, depth, model)), "--json"], None))
     return cmds
@@ -90,8 +96,8 @@ def physics_inputs(out_dir: str | Path, depths=SPECTRA_DEPTHS, progress: bool = 
 def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, progress: bool = True) -> Path:
     """Execute a report notebook with ``parameters`` and write ``html_out`` (and the executed .ipynb beside it).
 
-    Paths among the parameters are resolved to absolute paths, since the notebook runs in its own
-    folder. A cell error raises :class:`InputError` naming the cell and the error, and leaves no HTML.
+    Paths among the parameters are resolved to absolute paths, since the notebook runs in the
+    checkout's root folder. A cell error raises :class:`InputError` naming the cell and the error, and leaves no HTML.
     """
     import nbformat
     import papermill

@@ -682,11 +682,11 @@ def _cmd_report(args) -> int:
     notebook = args.notebook or args.kind
     if args.kind == "physics":
         inputs = Path(args.inputs)
+        if args.dataset is not None and not Path(args.dataset).is_file():  # before ~20 s of runs
+            raise InputError(f"--dataset {args.dataset}: no such file")
         if not args.reuse_inputs or not (inputs / "table3.json").is_file():
             physics_inputs(inputs, progress=not args.quiet)
-        if args.dataset is not None and not Path(args.dataset).is_file():
-            raise InputError(f"--dataset {args.dataset}: no such file")
-        params = {"inputs_dir": Path(inputs), "dataset": Path(args.dataset) if args.dataset else "",
+        params = {"inputs_dir": inputs, "dataset": Path(args.dataset) if args.dataset else "",
                   "solid_dir": Path(args.solid)}
     else:
         for flag, value in (("--model", args.model), ("--eval", args.eval)):
