@@ -805,8 +805,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=_positive_int, metavar="N",
                    help="only the protocol's first N samples (identical to those of the full run)")
     p.add_argument("--reuse", metavar="PRIOR.h5",
-                   help="copy the samples a complete earlier run of the same protocol holds (e.g. a --samples "
-                        "prefix) instead of simulating them again; one chunk is re-simulated and must match")
+                   help="copy the samples an earlier run of the same protocol holds (a complete file, e.g. a --samples "
+                        "prefix, or an unfinished run's journal) instead of simulating them again; one chunk is "
+                        "re-simulated and must match")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_generate)

@@ -16,6 +16,7 @@ missing chunks are simulated, and the journal is removed once the file is comple
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import shutil
@@ -190,7 +191,8 @@ def _chunk_arrays(f, config: DatasetConfig, store_signals: bool, rows: range) ->
 
 
 def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], store_signals: bool) -> int:
-    """Journal the chunks of ``todo`` that a complete earlier run of the same protocol already holds.
+    """Journal the chunks of ``todo`` that a complete earlier run of the same protocol already holds
+    (or an unfinished one: :func:`_reuse_unfinished`).
 
     Sample i depends only on the protocol and i (never on the sample count), so the first N samples
     of a ``--samples N`` run are those of any longer run. The earlier file must carry the same
@@ -201,6 +203,8 @@ def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[i
     from .dataset import open_dataset
     from .runfile import package_version
 
+    if journal_path(prior).is_dir():
+        return _reuse_unfinished(prior, config, journal, todo, store_signals)
     with open_dataset(prior) as f:
         a = f.attrs
         checks = (("config", a.get("config_toml"), config.text),
@@ -225,6 +229,38 @@ def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[i
                                  "(made by other code); it cannot be reused")
         for n in usable:
             _save_chunk(journal, n, fresh if n == probe else _chunk_arrays(f, config, store_signals, config.chunk(n)))
+    return sum(len(config.chunk(n)) for n in usable)
+
+
+def _reuse_unfinished(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], store_signals: bool) -> int:
+    """:func:`reuse_chunks` from the journal of an unfinished (running or killed) run of the full protocol.
+
+    The journal holds every chunk that run finished, each written atomically; its identity file
+    is the digest of the config text and sample count, which must be this config's text at its
+    own ``samples`` (a prefix of the full run: e.g. ``--samples 20000`` from a 25,000-sample run
+    still going). As for a complete file, one chunk is simulated again and must match bit for bit.
+    """
+    import tomllib
+
+    prior_journal = journal_path(prior)
+    found = (prior_journal / _JOURNAL_ID).read_text() if (prior_journal / _JOURNAL_ID).is_file() else ""
+    full = dataclasses.replace(config, samples=int(tomllib.loads(config.text)["samples"]))
+    if found != f"{full.digest} signals={int(store_signals)}\n":
+        raise InputError(f"--reuse {prior}: its unfinished run ({prior_journal}) is of another config, sample "
+                         "count or --store-signals setting; it cannot be reused")
+    held = _journal_chunks(prior_journal, full)
+    usable = [n for n in todo if n in held and len(config.chunk(n)) == len(full.chunk(n))]
+    if not usable:
+        return 0
+    probe = usable[0]
+    _, fresh = simulate_chunk(config, probe, store_signals)
+    stored = _load_chunk(held[probe])
+    for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db"):
+        if not np.array_equal(fresh[key], stored[key], equal_nan=True):
+            raise InputError(f"--reuse {prior}: chunk {probe} simulated again gives other {key} "
+                             "(made by other code); it cannot be reused")
+    for n in usable:
+        _save_chunk(journal, n, fresh if n == probe else _load_chunk(held[n]))
     return sum(len(config.chunk(n)) for n in usable)
 
 

@@ -1,6 +1,7 @@
 """Dataset generation (simulate/generate.py, dataset.py): determinism across workers, schedulers and
 a SIGKILL + resume; refusal of bad files; the noise model."""
 
+import dataclasses
 import math
 import os
 import signal
@@ -264,6 +265,37 @@ def test_reuse_grows_a_prefix_into_the_same_file_as_a_fresh_run(serial_run, tmp_
     with h5py.File(grown, "r") as f, h5py.File(serial_run[0], "r") as g:
         assert f.attrs["config_sha256"] == g.attrs["config_sha256"] and f.attrs["complete"]
     capsys.readouterr()
+
+
+def test_reuse_takes_the_chunks_of_an_unfinished_run(serial_run, tmp_path, capsys, monkeypatch):
+    # A full run stopped after chunks 0 and 1: its journal is what a kill leaves (generate()'s own
+    # chunk writer, identity file first). A --samples 8 prefix reuses both, simulating only chunk 0
+    # again as the check, and equals the full run's first 8 samples bit for bit.
+    import simulate.generate as gen
+
+    config = load_config(SMOKE)
+    running = tmp_path / "running.h5"
+    journal = journal_path(running)
+    journal.mkdir()
+    (journal / gen._JOURNAL_ID).write_text(f"{config.digest} signals=0\n")
+    for n in (0, 1):
+        gen._save_chunk(journal, n, gen.simulate_chunk(config, n)[1])
+    simulated = []
+    real = gen.simulate_chunk
+    monkeypatch.setattr(gen, "simulate_chunk", lambda c, n, s=False: simulated.append(n) or real(c, n, s))
+    prefix = tmp_path / "prefix8.h5"
+    assert main(["generate", str(SMOKE), "--samples", "8", "--out", str(prefix), "--reuse", str(running),
+                 "--workers", "1", "--quiet"]) == 0
+    assert simulated == [0]
+    full = contents(serial_run[0])
+    assert_identical(contents(prefix), {key: value[:8] for key, value in full.items()})
+    assert sorted(p.name for p in journal.glob("chunk_*.npz")) == ["chunk_0000000.npz", "chunk_0000001.npz"]
+    # an unfinished run of another sample count (here: a --samples 4 run) is refused in one line
+    (journal / gen._JOURNAL_ID).write_text(f"{dataclasses.replace(config, samples=4).digest} signals=0\n")
+    assert main(["generate", str(SMOKE), "--samples", "8", "--out", str(tmp_path / "x.h5"), "--reuse",
+                 str(running), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "its unfinished run" in err and "\n" not in err and not (tmp_path / "x.h5").exists()
 
 
 def test_reuse_refuses_a_file_of_another_protocol_or_other_code(serial_run, tmp_path, capsys, monkeypatch):
