@@ -190,6 +190,14 @@ def _chunk_arrays(f, config: DatasetConfig, store_signals: bool, rows: range) ->
     return out
 
 
+def _check_probe(prior: Path, probe: int, fresh: dict, stored: dict) -> None:
+    """The chunk simulated again must equal the earlier run's copy bit for bit (same code, same protocol)."""
+    for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db"):
+        if not np.array_equal(fresh[key], stored[key], equal_nan=True):
+            raise InputError(f"--reuse {prior}: chunk {probe} simulated again gives other {key} "
+                             "(made by other code); it cannot be reused")
+
+
 def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], store_signals: bool) -> int:
     """Journal the chunks of ``todo`` that a complete earlier run of the same protocol already holds
     (or an unfinished one: :func:`_reuse_unfinished`).
@@ -223,10 +231,7 @@ def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[i
         probe = usable[0]
         _, fresh = simulate_chunk(config, probe, store_signals)
         stored = _chunk_arrays(f, config, store_signals, config.chunk(probe))
-        for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db"):
-            if not np.array_equal(fresh[key], stored[key], equal_nan=True):
-                raise InputError(f"--reuse {prior}: chunk {probe} simulated again gives other {key} "
-                                 "(made by other code); it cannot be reused")
+        _check_probe(prior, probe, fresh, stored)
         for n in usable:
             _save_chunk(journal, n, fresh if n == probe else _chunk_arrays(f, config, store_signals, config.chunk(n)))
     return sum(len(config.chunk(n)) for n in usable)
@@ -255,10 +260,7 @@ def _reuse_unfinished(prior: Path, config: DatasetConfig, journal: Path, todo: l
     probe = usable[0]
     _, fresh = simulate_chunk(config, probe, store_signals)
     stored = _load_chunk(held[probe])
-    for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db"):
-        if not np.array_equal(fresh[key], stored[key], equal_nan=True):
-            raise InputError(f"--reuse {prior}: chunk {probe} simulated again gives other {key} "
-                             "(made by other code); it cannot be reused")
+    _check_probe(prior, probe, fresh, stored)
     for n in usable:
         _save_chunk(journal, n, fresh if n == probe else _load_chunk(held[n]))
     return sum(len(config.chunk(n)) for n in usable)
