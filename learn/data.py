@@ -49,6 +49,7 @@ class Table:
     web_elements: tuple[int, ...]
     half_orders: int
     schema_version: int
+    band_max_hz: float | None = None  # the protocol's spectra.max_hz (lines above it at each speed are NaN)
 
     def __len__(self):
         return self.index.size
@@ -64,13 +65,23 @@ def read_table(path) -> Table:
             rpm=read(f, "params/rpm_measured")[ok], rpm_true=read(f, "params/rpm")[ok],
             snr_db=read(f, "params/snr_db")[ok], channels=channels,
             web_elements=tuple(int(w) for w in f.attrs["web_elements"]), half_orders=f["spectra"].shape[2],
-            schema_version=int(f.attrs["schema_version"]))
+            schema_version=int(f.attrs["schema_version"]), band_max_hz=_band_max_hz(f.attrs["config_toml"]))
+
+
+def _band_max_hz(config_toml: str) -> float | None:
+    import tomllib
+
+    value = tomllib.loads(str(config_toml)).get("spectra", {}).get("max_hz")
+    return None if value is None else float(value)
 
 
 def log_spectra(spectra: np.ndarray) -> np.ndarray:
-    """log10 of the amplitudes, floored at LOG_FLOOR × each sample-channel's largest line."""
+    """log10 of the amplitudes, floored at LOG_FLOOR × each sample-channel's largest line.
+
+    Lines outside a sample's band (a protocol with ``spectra.max_hz``) are NaN and stay NaN."""
     spectra = np.asarray(spectra, np.float64)
-    top = np.max(spectra, axis=-1, keepdims=True)
+    banded = np.isnan(spectra).any()
+    top = np.nanmax(spectra, axis=-1, keepdims=True) if banded else np.max(spectra, axis=-1, keepdims=True)
     return np.log10(np.maximum(spectra, LOG_FLOOR * np.maximum(top, 1e-300))).astype(np.float32)
 
 
@@ -118,12 +129,24 @@ class Normalizer:
 
     @classmethod
     def fit(cls, x: np.ndarray, rpm: np.ndarray) -> "Normalizer":
-        std = x.std(axis=0)
-        return cls(x.mean(axis=0), np.where(std > 1e-6, std, 1.0).astype(np.float32),
+        if np.isnan(x).any():  # a band fixed in Hz: each line's statistics over the samples that carry it
+            carried = np.maximum((~np.isnan(x)).sum(axis=0), 1)  # a line no sample carries: mean 0, std 1
+            mean = np.nansum(x, axis=0) / carried
+            std = np.sqrt(np.nansum((x - mean) ** 2, axis=0) / carried)
+            std = np.where(np.isnan(x).all(axis=0), 1.0, std)
+            mean = mean.astype(np.float32)
+        else:
+            mean, std = x.mean(axis=0), x.std(axis=0)
+        return cls(mean, np.where(std > 1e-6, std, 1.0).astype(np.float32),
                    float(rpm.mean()), float(rpm.std() or 1.0))
 
     def apply(self, x: np.ndarray, rpm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return ((x - self.mean) / self.std).astype(np.float32), ((rpm - self.rpm_mean) / self.rpm_std).astype(np.float32)
+        """Standardised inputs; a line outside a sample's band (NaN) becomes 0, the training mean:
+        it carries no evidence either way."""
+        z = ((x - self.mean) / self.std).astype(np.float32)
+        if np.isnan(z).any():
+            z = np.nan_to_num(z, nan=0.0)
+        return z, ((rpm - self.rpm_mean) / self.rpm_std).astype(np.float32)
 
     def state(self) -> dict:
         return {"mean": torch.from_numpy(np.asarray(self.mean, np.float32)),

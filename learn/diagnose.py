@@ -61,15 +61,22 @@ def read_signal_file(path: str | Path) -> tuple[dict[str, np.ndarray], float]:
     return data, fs
 
 
-def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int) -> np.ndarray:
-    """Half-order amplitudes (channels, K), k = 1..K, of whole cycles of measured signals."""
+def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int,
+                   band_max_hz: float | None = None) -> np.ndarray:
+    """Half-order amplitudes (channels, K), k = 1..K, of whole cycles of measured signals; with
+    ``band_max_hz`` (the training protocol's spectra.max_hz) the lines above it are NaN, as the
+    generator leaves them."""
     from scipy.signal import resample
+
+    from simulate.protocol import band_lines
 
     if not (math.isfinite(rpm) and rpm > 0):
         raise InputError(f"--rpm {rpm}: must be a finite number > 0")
     missing = [c for c in channels if c not in signals]
     if missing:
         raise InputError(f"--signal: channel {missing[0]!r} is missing (the model needs {', '.join(channels)})")
+    stored = half_orders
+    half_orders = band_lines(stored, band_max_hz, rpm)
     top_hz = half_orders * rpm / 120.0
     if fs <= 2.0 * top_hz:
         raise InputError(f"--signal: sample rate {fs:g} Hz is too low: line k = {half_orders} at {rpm:g} rpm is "
@@ -84,20 +91,20 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
         raise InputError(f"--signal: {n / fs:.3g} s is shorter than one engine cycle ({cycle_s:.3g} s at {rpm:g} rpm)")
     per_cycle = POINTS_PER_LINE * half_orders
     used = int(round(n_cycles * cycle_s * fs))
-    out = np.empty((len(channels), half_orders))
+    out = np.full((len(channels), stored), np.nan)
     for i, c in enumerate(channels):
         x = np.asarray(signals[c][n - used:], float)  # the last whole cycles
         if not np.all(np.isfinite(x)):
             raise InputError(f"--signal: channel {c!r} holds NaN or infinite values")
         y = resample(x, n_cycles * per_cycle)
-        out[i] = amplitude_spectrum(y)[n_cycles * np.arange(1, half_orders + 1)]
+        out[i, :half_orders] = amplitude_spectrum(y)[n_cycles * np.arange(1, half_orders + 1)]
     return out
 
 
 def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     model, ckpt = load_model(model_path)
     signals, fs = read_signal_file(signal_path)
-    lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"])
+    lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"))
     norm = Normalizer.from_state(ckpt["normalizer"])
     x, r = norm.apply(model_inputs(lines[None], ckpt.get("relative_levels", False)), np.array([rpm], float))
     out = predict(model, x, r)

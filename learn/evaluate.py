@@ -41,8 +41,8 @@ DEPTH_BANDS = ((0.02, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.5))
 
 def crack_index_features(log_x: np.ndarray) -> np.ndarray:
     """R_c of every channel from log10 spectra (n, c, K): lines 41..K over lines 1..40."""
-    a2 = 10.0 ** (2.0 * log_x.astype(np.float64))
-    return np.sqrt(a2[:, :, IN_BAND:].sum(axis=2) / a2[:, :, :IN_BAND].sum(axis=2))
+    a2 = 10.0 ** (2.0 * log_x.astype(np.float64))  # lines outside a sample's band (NaN) add nothing
+    return np.sqrt(np.nansum(a2[:, :, IN_BAND:], axis=2) / a2[:, :, :IN_BAND].sum(axis=2))
 
 
 def _flat(x: np.ndarray, rpm: np.ndarray) -> np.ndarray:
@@ -89,9 +89,9 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
                          "(the baselines are fitted on it)")
     test_table = read_table(data_path)
     for key, value in (("channels", list(test_table.channels)), ("half_orders", test_table.half_orders),
-                       ("web_elements", list(test_table.web_elements))):
-        if ckpt[key] != value:
-            raise InputError(f"--data {data_path}: its {key} ({value}) differ from the model's ({ckpt[key]})")
+                       ("web_elements", list(test_table.web_elements)), ("band_max_hz", test_table.band_max_hz)):
+        if ckpt.get(key) != value:
+            raise InputError(f"--data {data_path}: its {key} ({value}) differ from the model's ({ckpt.get(key)})")
     out_dir.mkdir(parents=True, exist_ok=True)
     split = np.load(split_file)
     train_table = read_table(train_path)

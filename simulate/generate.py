@@ -29,7 +29,7 @@ import numpy as np
 
 from .dataset import FAILED, OK, create, fields, mark_complete, signal_samples, write_chunk
 from .errors import InputError, SolverError
-from .protocol import DatasetConfig, SampleDraw, draw_sample, sample_case
+from .protocol import DatasetConfig, SampleDraw, band_lines, draw_sample, sample_case
 
 JOURNAL_SUFFIX = ".journal"
 _JOURNAL_ID = "config.sha256"
@@ -63,6 +63,7 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     from .fast import band_limited_cycle, run_fast
 
     n_ch, n_k = len(config.channels), config.half_orders
+    n_band = band_lines(n_k, config.max_hz, draw.rpm)  # lines above a band fixed in Hz stay NaN
     case = sample_case(config, draw)
     started = time.process_time()
     status, reason = OK, ""
@@ -74,23 +75,24 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     try:
         r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, config.fast_settings)
         cycles, switches = int(r.cycles_simulated), int(r.switch_times_s.size)
-        lines = np.array([r.half_orders[c][1: n_k + 1] for c in config.channels])
-        healthy = np.array([r.closed_half_orders[c][1: n_k + 1] for c in config.channels])
+        lines = np.array([r.half_orders[c][1: n_band + 1] for c in config.channels])
+        healthy = np.array([r.closed_half_orders[c][1: n_band + 1] for c in config.channels])
         if not r.steady:
             status, reason = FAILED, (f"steady-state check failed after {cycles} cycles "
                                       f"(tolerance {config.steady_tolerance:g})")
         elif not (np.all(np.isfinite(lines)) and np.all(np.isfinite(healthy))):
             status, reason = FAILED, "non-finite spectrum (diverged)"
         else:
-            spectra = lines
+            spectra[:, :n_band] = lines
             clean_index = np.array([r.crack_index[c] for c in config.channels])
             if store_signals:  # the band as an anti-aliased sensor records it (the lines k ≤ K)
-                signals = np.array([band_limited_cycle(r.line_phasors[c][: n_k + 1], signal_samples(config))
+                signals = np.array([band_limited_cycle(r.line_phasors[c][: n_band + 1], signal_samples(config))
                                     for c in config.channels])
     except (InputError, SolverError, ArithmeticError, np.linalg.LinAlgError) as exc:
         status, reason = FAILED, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-    noisy, noise_rms = add_noise(spectra, healthy if healthy is not None else spectra, draw.snr_db,
-                                 draw.noise_rng(config.seed))
+    noisy, noise_rms = spectra.copy(), None
+    noisy[:, :n_band], noise_rms = add_noise(spectra[:, :n_band], healthy if healthy is not None else
+                                             spectra[:, :n_band], draw.snr_db, draw.noise_rng(config.seed))
     if status != OK:  # a failed sample is never data: its spectra and signals stay NaN
         noisy, noise_rms = np.full((n_ch, n_k), np.nan), np.full(n_ch, np.nan)
     seed_word = np.random.SeedSequence(config.seed, spawn_key=(draw.index,)).generate_state(1, np.uint64)[0]

@@ -30,7 +30,7 @@ from .fast import FastSettings
 from .loads import Cylinder, OperatingPoint
 from .mesh import build_mesh
 from .simulation import SolverSettings
-from .spectra import CHANNELS
+from .spectra import CHANNELS, PAPER_IN_BAND
 from .tomlread import Table, read_toml
 from .variation import throws, with_bearing_scatter, with_throw_tolerances
 
@@ -75,6 +75,7 @@ class DatasetConfig:
     steady_tolerance: float
     max_cycles: int
     chunk_size: int
+    max_hz: float | None = None  # a band fixed in Hz: lines above max_hz at the sample's speed are not simulated (NaN)
 
     @property
     def digest(self) -> str:
@@ -209,6 +210,16 @@ def load_config(path: str | Path) -> DatasetConfig:
         raise spec.fail("channels", f"must list distinct channels among {', '.join(CHANNELS)}")
     if harmonics is not None and harmonics > half_orders:
         raise op.fail("harmonics", f"must be ≤ spectra.half_orders = {half_orders}")
+    max_hz = spec.number("max_hz", positive=True) if spec.has("max_hz") else None
+    if max_hz is not None:
+        # The learned inputs and R_c use the paper's in-band k ≤ 40 at every speed (learn.data.IN_BAND).
+        need = (PAPER_IN_BAND + 1) * rpm[1] / 120.0
+        if max_hz < need:
+            raise spec.fail("max_hz", f"must reach half-order {PAPER_IN_BAND + 1} at the top speed "
+                                      f"{rpm[1]:g} rpm (≥ {need:g} Hz)")
+        if harmonics is not None and harmonics > band_lines(half_orders, max_hz, rpm[1]):
+            raise op.fail("harmonics", f"must fit the band at the top speed ({band_lines(half_orders, max_hz, rpm[1])} "
+                                       f"half-orders below spectra.max_hz = {max_hz:g} Hz at {rpm[1]:g} rpm)")
 
     noise = top.table("noise", {})
     snr = _range(noise, "snr_db", None, minimum=-20.0, maximum=200.0) if noise.has("snr_db") else None
@@ -239,7 +250,15 @@ def load_config(path: str | Path) -> DatasetConfig:
         damping_tolerance=damping_tol, dashpot_tolerance=dashpot_tol, section_tolerance=section_tol,
         half_orders=half_orders, channels=tuple(channel_list), snr_db_range=snr,
         hysteresis_relative=hysteresis, steady_tolerance=steady_tol, max_cycles=max_cycles,
-        chunk_size=chunk_size)
+        chunk_size=chunk_size, max_hz=max_hz)
+
+
+def band_lines(half_orders: int, max_hz: float | None, rpm: float) -> int:
+    """How many lines k = 1..K one sample carries: all K, or those at most max_hz at its speed
+    (half-order k is at k·rpm/120 Hz; a band fixed in Hz reaches 3 kHz at 600 rpm as at 3,000)."""
+    if max_hz is None:
+        return half_orders
+    return max(1, min(half_orders, int(math.floor(max_hz * 120.0 / rpm * (1.0 + 1e-12)))))
 
 
 # ----------------------------------------------------------------------------- one sample
@@ -325,7 +344,12 @@ def sample_case(config: DatasetConfig, draw: SampleDraw) -> Case:
     cylinders = None if identical else tuple(
         Cylinder(p, a, misfire=(j + 1 == draw.misfire_cylinder))
         for j, (p, a) in enumerate(zip(draw.cylinder_peak_pressure_pa, draw.cylinder_peak_angle_deg)))
-    point = OperatingPoint(draw.rpm, draw.peak_pressure_pa, config.harmonics, config.half_orders, cylinders)
+    band = config.half_orders
+    if config.max_hz is not None:
+        # A fixed-frame line k is made of rotating-frame lines k ± 2 (the shaft turns at half-order 2,
+        # D17): simulate two lines beyond the band so its top fixed-frame lines are whole.
+        band = min(band, band_lines(band, config.max_hz, draw.rpm) + 2)
+    point = OperatingPoint(draw.rpm, draw.peak_pressure_pa, config.harmonics, band, cylinders)
     damping = DampingSpec(ratio_first=BASE_DAMPING.ratio_first * draw.damping_factor,
                           ratio_upper=BASE_DAMPING.ratio_upper * draw.damping_factor,
                           upper_hz=BASE_DAMPING.upper_hz, dashpots=BASE_DAMPING.dashpots)

@@ -29,6 +29,19 @@ def test_lines_of_a_periodic_record_equal_the_generators(learnable):
     assert np.max(np.abs(got - lines) / lines.max(axis=1, keepdims=True)) < 1e-4
 
 
+def test_lines_above_a_band_fixed_in_hz_are_nan_as_the_generator_leaves_them(learnable):
+    from simulate.protocol import band_lines
+
+    sig, rpm, lines = stored_signal(learnable)
+    fs = sig.shape[1] * rpm / 120.0
+    signals = {c: np.tile(sig[i], 3) for i, c in enumerate(CHANNELS)}
+    max_hz = 0.5 * lines.shape[1] * rpm / 120.0  # half the stored band
+    n = band_lines(lines.shape[1], max_hz, rpm)
+    got = measured_lines(signals, fs, rpm, CHANNELS, lines.shape[1], band_max_hz=max_hz)
+    assert n == lines.shape[1] // 2 and np.all(np.isnan(got[:, n:]))
+    assert np.max(np.abs(got[:, :n] - lines[:, :n]) / lines.max(axis=1, keepdims=True)) < 1e-4
+
+
 @pytest.fixture(scope="module")
 def model(learnable, tmp_path_factory):
     from learn.train import TrainConfig, train

@@ -33,6 +33,24 @@ def test_splits_are_by_simulation_stratified_and_speed_split_respects_rpm(learna
     assert np.all(t.rpm[tr] <= 1800) and np.all(t.rpm[va] <= 1800) and np.all(t.rpm[te] > 1800)
 
 
+def test_normaliser_of_a_band_fixed_in_hz_uses_the_samples_that_carry_each_line():
+    # Lines above a sample's band are NaN (spectra.max_hz): each line's mean and std come from the
+    # samples that carry it, and a missing line is standardised to 0 (the mean: no evidence).
+    rng = np.random.default_rng(0)
+    x = rng.normal(3.0, 2.0, (50, 2, 6)).astype(np.float32)
+    x[:20, :, 4:] = np.nan  # the slow samples' band ends at line 4
+    x[:, :, 5] = np.nan  # a line no sample carries
+    norm = Normalizer.fit(x, np.linspace(600, 3000, 50))
+    for c in range(2):
+        for k in range(5):
+            carried = x[:, c, k][~np.isnan(x[:, c, k])]
+            assert norm.mean[c, k] == pytest.approx(carried.mean(), rel=1e-5)
+            assert norm.std[c, k] == pytest.approx(carried.std(), rel=1e-5)
+    assert np.all(norm.mean[:, 5] == 0) and np.all(norm.std[:, 5] == 1)
+    z, _ = norm.apply(x, np.linspace(600, 3000, 50))
+    assert np.all(np.isfinite(z)) and np.all(z[:20, :, 4:] == 0) and np.all(z[:, :, 5] == 0)
+
+
 def test_lazy_dataset_equals_chunked_read_and_normaliser_uses_train_only(learnable):
     t = read_table(learnable)
     tr, va, _ = split_indices(t, 0)
@@ -95,6 +113,32 @@ def test_evaluate_writes_every_metric_with_intervals_and_figures(run, learnable,
         assert np.array_equal(pred["web_element"], f["labels/crack_element"][:][rows])
     from sklearn.metrics import roc_auc_score
     assert roc_auc_score(pred["crack_present"], pred["model_probability"]) == pytest.approx(m["model"]["presence_auc"], abs=1e-4)
+
+
+def test_a_band_fixed_in_hz_trains_evaluates_and_is_not_mixed_with_another_band(learnable, tmp_path):
+    # The learnable protocol with spectra.max_hz = 1 kHz (50–80 of its 80 lines, by speed): NaN
+    # lines reach neither the network nor the baselines, and the checkpoint records the band, so
+    # a file of another band is refused.
+    from simulate.generate import generate
+    from simulate.protocol import load_config
+
+    from .conftest import learnable_config
+
+    path = learnable_config(tmp_path, samples=40)
+    path.write_text(path.read_text().replace("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0"))
+    banded = tmp_path / "banded.h5"
+    generate(load_config(path), banded, workers=2, progress=False)
+    with h5py.File(banded, "r") as f:
+        assert np.isnan(f["spectra"][:]).any()
+    train(banded, tmp_path / "run", TrainConfig(epochs=3, batch_size=16, width=4, hidden=8, seed=1), progress=False)
+    model, ckpt = load_model(tmp_path / "run" / "model.pt")
+    assert ckpt["band_max_hz"] == 1000.0
+    assert all(torch.isfinite(v).all() for v in model.state_dict().values())
+    m = evaluate(tmp_path / "run" / "model.pt", banded, tmp_path / "eval", resamples=10, progress=False)
+    assert m["model"]["presence_auc"] is not None and np.isfinite(m["model"]["presence_auc"])
+    assert np.isfinite(m["baselines"]["threshold"]["presence_auc"])
+    with pytest.raises(InputError, match=r"band_max_hz \(None\) differ"):
+        evaluate(tmp_path / "run" / "model.pt", learnable, tmp_path / "eval2", resamples=10, progress=False)
 
 
 def test_calibration_helpers_against_closed_forms():

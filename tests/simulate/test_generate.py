@@ -324,3 +324,30 @@ def test_unreachable_scheduler_is_one_line_and_leaves_no_file(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "cannot connect" in err and err.count("\n") == 0
     assert not out.exists() and not journal_path(out).exists()
+
+
+def test_band_fixed_in_hz_leaves_nan_above_it_and_the_lines_below_unchanged(tmp_path):
+    # spectra.max_hz = 1,000 Hz on the smoke protocol: a sample at n rpm carries the lines
+    # k ≤ 1000·120/n, the rest NaN. Without noise, a healthy (linear) engine's line k answers only
+    # load harmonic k (superposition), so its lines below the band equal the full-band run's.
+    from simulate.generate import simulate_sample
+    from simulate.protocol import band_lines, draw_sample
+
+    text = SMOKE.read_text().replace("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0")
+    text = text.replace("../crankshafts/", f"{ROOT}/data/crankshafts/")
+    (tmp_path / "band.toml").write_text(text)
+    banded = dataclasses.replace(load_config(tmp_path / "band.toml"), snr_db_range=None)
+    full = dataclasses.replace(load_config(SMOKE), snr_db_range=None)
+    draws = [draw_sample(banded, i) for i in range(banded.samples)]
+    healthy = next(d for d in draws if not d.cracked)
+    cracked = next(d for d in draws if d.cracked)
+    for draw in (healthy, cracked):
+        got = simulate_sample(banded, draw)
+        assert got["meta/status"] == OK
+        n = band_lines(80, 1000.0, draw.rpm)
+        assert 50 <= n < 80
+        assert np.all(np.isfinite(got["spectra"][:, :n])) and np.all(np.isnan(got["spectra"][:, n:]))
+    ref = simulate_sample(full, healthy)["spectra"]
+    got = simulate_sample(banded, healthy)["spectra"]
+    n = band_lines(80, 1000.0, healthy.rpm)
+    assert np.max(np.abs(got[:, :n] - ref[:, :n]) / ref.max(axis=1, keepdims=True)) < 1e-9

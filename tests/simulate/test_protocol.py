@@ -21,11 +21,19 @@ def write(tmp_path, text):
 
 
 @pytest.mark.parametrize("name", ["paper", "realistic", "realistic_shifted", "smoke", "demo",
-                                  "realistic_snr20", "realistic_snr30", "realistic_snr40"])
+                                  "realistic_snr20", "realistic_snr30", "realistic_snr40", "realistic_hz",
+                                  "realistic_hz_snr30"])
 def test_shipped_configs_load(name):
     c = load_config(CONFIGS / f"{name}.toml")
     assert c.samples >= 1 and c.webs
-    if name.startswith("realistic_snr"):
+    if name.startswith("realistic_hz"):  # the band fixed at 3 kHz: 600 lines at 600 rpm, 120 at 3,000
+        from simulate.protocol import band_lines
+
+        assert c.max_hz == 3000.0 and band_lines(c.half_orders, c.max_hz, c.rpm_range[0]) == 600
+        assert band_lines(c.half_orders, c.max_hz, c.rpm_range[1]) == 120 and c.harmonics is None
+    if name == "realistic_hz_snr30":
+        assert c.snr_db_range == (30.0, 30.0) and c.seed != load_config(CONFIGS / "realistic_hz.toml").seed
+    elif name.startswith("realistic_snr"):
         snr = float(name[-2:])
         assert c.snr_db_range == (snr, snr) and c.seed != load_config(CONFIGS / "realistic.toml").seed
     elif name.startswith("realistic"):
@@ -62,11 +70,17 @@ def test_pin_and_journal_side_webs():
     ("section = 0.02", "section = 0.5", "tolerances.section"),
     ("healthy_fraction = 0.3", "healthy_fraction = 1.3", "crack.healthy_fraction"),
     ("chunk_size = 4", "chunk_size = 0", "solver.chunk_size"),
+    ("half_orders = 80", "half_orders = 80\nmax_hz = 800.0", "spectra.max_hz"),  # < line 41 at 2,400 rpm
+    ("half_orders = 80", "half_orders = 80\nmax_hz = -3000.0", "spectra.max_hz"),
+    ("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0", "band at the top speed"),  # harmonics below
 ])
 def test_bad_config_is_one_line_naming_the_key(tmp_path, old, new, message):
     assert old in SMOKE
+    text = SMOKE.replace(old, new)
+    if "band at the top speed" in message:
+        text = text.replace('harmonics = "all"', "harmonics = 60")  # 60 > the 50 lines below 1 kHz at 2,400 rpm
     with pytest.raises(InputError) as info:
-        load_config(write(tmp_path, SMOKE.replace(old, new)))
+        load_config(write(tmp_path, text))
     text = str(info.value)
     assert message in text and "\n" not in text
 
@@ -103,3 +117,13 @@ def test_draws_are_per_sample_streams_within_their_ranges():
     assert case.crack.element == draws[0].element and case.point.harmonics is None
     assert case.point.cylinders is not None and len(case.point.cylinders) == 4
     assert case.settings.hysteresis_relative == 1e-3
+
+
+def test_band_fixed_in_hz_keeps_the_lines_below_max_hz():
+    from simulate.protocol import band_lines
+
+    # half-order k sits at k·rpm/120 Hz: 3 kHz is line 600 at 600 rpm, 120 at 3,000 rpm
+    assert band_lines(600, 3000.0, 600.0) == 600 and band_lines(600, 3000.0, 3000.0) == 120
+    assert band_lines(600, 3000.0, 1234.0) == int(3000.0 * 120 / 1234.0) == 291
+    assert band_lines(240, 3000.0, 600.0) == 240  # never more than the stored K
+    assert band_lines(240, None, 3000.0) == 240  # no band: every stored line
