@@ -80,8 +80,7 @@ def log_spectra(spectra: np.ndarray) -> np.ndarray:
 
     Lines outside a sample's band (a protocol with ``spectra.max_hz``) are NaN and stay NaN."""
     spectra = np.asarray(spectra, np.float64)
-    banded = np.isnan(spectra).any()
-    top = np.nanmax(spectra, axis=-1, keepdims=True) if banded else np.max(spectra, axis=-1, keepdims=True)
+    top = np.nanmax(spectra, axis=-1, keepdims=True)  # = np.max where no line is NaN (a max is exact)
     return np.log10(np.maximum(spectra, LOG_FLOOR * np.maximum(top, 1e-300))).astype(np.float32)
 
 

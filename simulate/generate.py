@@ -90,7 +90,7 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
                                     for c in config.channels])
     except (InputError, SolverError, ArithmeticError, np.linalg.LinAlgError) as exc:
         status, reason = FAILED, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-    noisy, noise_rms = spectra.copy(), None
+    noisy = spectra.copy()
     noisy[:, :n_band], noise_rms = add_noise(spectra[:, :n_band], healthy if healthy is not None else
                                              spectra[:, :n_band], draw.snr_db, draw.noise_rng(config.seed))
     if status != OK:  # a failed sample is never data: its spectra and signals stay NaN
