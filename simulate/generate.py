@@ -192,10 +192,14 @@ def _chunk_arrays(f, config: DatasetConfig, store_signals: bool, rows: range) ->
     return out
 
 
-def _check_probe(prior: Path, probe: int, fresh: dict, stored: dict) -> None:
+def _check_probe(prior: Path, probe: int, fresh: dict, stored: dict, resumed: bool = False) -> None:
     """The chunk simulated again must equal the earlier run's copy bit for bit (same code, same protocol)."""
     for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db"):
         if not np.array_equal(fresh[key], stored[key], equal_nan=True):
+            if resumed:
+                raise InputError(f"{prior}: chunk {probe} simulated again gives other {key} than the run "
+                                 "that journaled it (the code changed since); finish it with that code, "
+                                 "or delete the folder")
             raise InputError(f"--reuse {prior}: chunk {probe} simulated again gives other {key} "
                              "(made by other code); it cannot be reused")
 
@@ -366,6 +370,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
         journal.mkdir()
         (journal / _JOURNAL_ID).write_text(identity)
 
+    journaled_before = set(_journal_chunks(journal, config))  # by the run being resumed, if any
     if reuse is not None:
         if Path(reuse).resolve() == out.resolve():
             raise InputError(f"--reuse {reuse}: that is the --out file itself")
@@ -388,6 +393,16 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
 
     todo = [n for n in range(config.n_chunks) if n not in saved]
     done_samples = sum(len(config.chunk(n)) for n in saved)
+    resumed = sorted(set(saved) & journaled_before)
+    if resumed and todo:
+        # Resuming: the config digest matches, but the code may not. One journaled chunk is simulated
+        # again and must match bit for bit, or the finished file would mix two solvers' samples.
+        probe = resumed[0]
+        _check_probe(journal, probe, simulate_chunk(config, probe, store_signals)[1],
+                     _load_chunk(saved[probe]), resumed=True)
+        if progress:
+            print(f"resuming: {done_samples} samples journaled (chunk {probe} simulated again: identical)",
+                  file=sys.stderr)
     started = time.perf_counter()
     failures: Counter = Counter()
     bar = tqdm(total=config.samples, initial=done_samples, unit="sim", desc=f"generate {out.name}",

@@ -151,6 +151,26 @@ def test_resume_rebuilds_a_damaged_file_from_the_journal(serial_run, smoke_confi
     assert_identical(contents(serial_run[0]), contents(out))
 
 
+def test_resume_refuses_a_journal_that_this_code_does_not_reproduce(smoke_config, tmp_path, capsys):
+    # Same config digest, other numbers: what a run started by other code (another solver) leaves.
+    # The resume simulates one journaled chunk again and must refuse rather than mix the two.
+    import simulate.generate as gen
+
+    out = tmp_path / "mixed.h5"
+    journal = journal_path(out)
+    journal.mkdir()
+    (journal / gen._JOURNAL_ID).write_text(f"{smoke_config.digest} signals=0\n")
+    _, arrays = gen.simulate_chunk(smoke_config, 0)
+    arrays["spectra"] = np.nextafter(arrays["spectra"], np.inf)  # one ulp: another code's rounding
+    gen._save_chunk(journal, 0, arrays)
+    cmd = ["generate", str(SMOKE), "--out", str(out), "--workers", "1", "--quiet"]
+    assert main(cmd) == 2
+    err = capsys.readouterr().err.strip()
+    assert "chunk 0 simulated again gives other spectra" in err and "\n" not in err
+    with pytest.raises(InputError, match="incomplete dataset"):  # nothing was made to look complete
+        open_dataset(out).close()
+
+
 def test_resume_refuses_another_config(serial_run, tmp_path):
     cfg = tmp_path / "other.toml"
     cfg.write_text(SMOKE.read_text().replace("seed = 7", "seed = 8").replace(
