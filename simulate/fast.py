@@ -259,9 +259,9 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         fr[:, 0] = phi_r.T @ load.static
         fr[:, 1:] = phi_r[load.dofs].T @ load.coefficients
         qr = np.zeros_like(fr)
-        for n in range(1, n_h + 1):
-            w = big_omega[n]
-            qr[:, n] = np.linalg.solve(-w * w * np.eye(phi_r.shape[1]) + 1j * w * reduced.rigid_damping, fr[:, n])
+        w = big_omega[1:, None, None]
+        systems = -w * w * np.eye(phi_r.shape[1]) + 1j * w * reduced.rigid_damping  # (N, n_r, n_r)
+        qr[:, 1:] = np.linalg.solve(systems, fr[:, 1:].T[..., None])[..., 0].T
         cr = phi_r[sel]
         for i, (row, order) in enumerate(spec):
             out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
@@ -279,9 +279,11 @@ def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:
     n_h = hat.shape[-1] - 1
     if n_h >= k // 2:
         raise ValueError("grid too coarse for the load's harmonics")
-    full = np.zeros(hat.shape[:-1] + (k,), complex)
-    full[..., : n_h + 1] = hat
-    return (np.fft.ifft(full, axis=-1) * k).real
+    # Re(ĥ_n e^{iθ}) = ½(ĥ_n e^{iθ} + conj): a real inverse transform of ĥ₀.real, ĥ_n/2 (n ≥ 1).
+    half = np.zeros(hat.shape[:-1] + (k // 2 + 1,), complex)
+    half[..., 0] = hat[..., 0].real
+    half[..., 1: n_h + 1] = 0.5 * hat[..., 1:]
+    return np.fft.irfft(half, n=k, axis=-1) * k
 
 
 # ----------------------------------------------------------------------------- compiled cycle
@@ -302,26 +304,30 @@ def _series(coef, omega_half, t):
 
 
 @njit(cache=True)
-def _jump(coef, partner, omega_half, t, work, out):
-    """out_j = ½(y_j + conj(y_partner(j))), y = Σ_n coef[n, :] e^{iΩ_n t} (see StateSpace.jump_hat)."""
+def _jump(coef, partner, omega_half, t, powers, out):
+    """out_j = ½(y_j + conj(y_partner(j))), y = Σ_n coef[n, :] e^{iΩ_n t} (see StateSpace.jump_hat).
+
+    The phasors e^{iΩ_n t} by recurrence, then one BLAS vector–matrix product: this series is the
+    largest cost of a switch while settling (N+1 harmonics × 2r eigencoordinates)."""
     z = complex(math.cos(omega_half * t), math.sin(omega_half * t))
     p = complex(1.0, 0.0)
-    work[:] = 0.0
-    for n in range(coef.shape[0]):
-        for j in range(work.size):
-            work[j] += coef[n, j] * p
+    for n in range(powers.size):
+        powers[n] = p
         p *= z
+    y = np.dot(powers, coef)
     for j in range(out.size):
-        out[j] = 0.5 * (work[j] + work[partner[j]].conjugate())
+        out[j] = 0.5 * (y[j] + y[partner[j]].conjugate())
 
 
-@njit(cache=True)
-def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau):
-    """g and ġ at t0 + τ for the departure h given at t0."""
+@njit(cache=True, fastmath=True)
+def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau):
+    """g and ġ at t0 + τ for the departure h given at t0; h_tau receives the departure there."""
     gh = complex(0.0, 0.0)
     dh = complex(0.0, 0.0)
     for j in range(h.size):
-        e = np.exp(lam[j] * tau) * h[j] * g_row[j]
+        x = np.exp(lam[j] * tau) * h[j]
+        h_tau[j] = x
+        e = x * g_row[j]
         gh += e
         dh += lam[j] * e
     gp, dp = _series(g_hat, omega_half, t0 + tau)
@@ -329,13 +335,17 @@ def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau):
 
 
 @njit(cache=True)
-def _locate(h, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1):
-    """τ ∈ (0, dt] with g(t0 + τ) = target, g0/g1 on either side: safeguarded Newton."""
+def _locate(h, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1, h_tau):
+    """τ ∈ (0, dt] with g(t0 + τ) = target, g0/g1 on either side: safeguarded Newton.
+
+    h_tau is left holding the departure at t0 + τ (each Newton step evaluates it anyway)."""
     lo, hi = 0.0, dt
     f_lo = g0 - target
     tau = dt * f_lo / (f_lo - (g1 - target)) if g1 != g0 else 0.5 * dt
+    evaluated = -1.0
     for _ in range(60):
-        g, dg = _g_at(h, lam, g_row, g_hat, omega_half, t0, tau)
+        g, dg = _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau)
+        evaluated = tau
         f = g - target
         if abs(f) <= 1e-13 * (abs(target) + abs(g0) + abs(g1)) + 1e-300:
             break
@@ -353,25 +363,50 @@ def _locate(h, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1):
             tau = 0.5 * (lo + hi)
         if hi - lo < 1e-15 * dt:
             break
+    if tau != evaluated:  # stopped on a step (not evaluated yet): the departure at τ
+        for j in range(h.size):
+            h_tau[j] = h[j] * np.exp(lam[j] * tau)
     return tau
 
 
+EVENT_BLOCK = 256  # boundary terms held per state before one matrix product adds them to the lines
+
+
 @njit(cache=True)
-def _boundary_terms(acc, h, t, omega_half, sign):
-    """acc[j, k] += sign · h_j e^{−iΩ_k t}: an interval's end (+) or start (−) for the lines.
+def _flush_boundary_terms(acc, ev_h, ev_sign, ev_t, count, omega_half):
+    """acc[j, k] += Σ_e sign_e · h_ej e^{−iΩ_k t_e} over the first ``count`` held events.
 
     Over an interval in state s, ∫ e^{λ(t−ta)} e^{−iΩt} dt · h_a = (h_b e^{−iΩ t_b} − h_a e^{−iΩ t_a})
-    / (λ − iΩ): the boundary terms add up per state and are divided once per cycle (_finish_lines).
+    / (λ − iΩ): the boundary terms (an interval's end +, its start −) add up per state and are
+    divided once per cycle (_finish_lines). Held in blocks and added as one product (BLAS): a
+    chattering web has thousands of them per cycle, each 2r × K.
     """
-    r = complex(math.cos(omega_half * t), -math.sin(omega_half * t))
-    p = complex(sign, 0.0)
-    for k in range(acc.shape[1]):
-        for j in range(h.size):
-            acc[j, k] += h[j] * p
-        p *= r
+    if count == 0:
+        return
+    phasors = np.empty((count, acc.shape[1]), np.complex128)
+    for e in range(count):
+        r = complex(math.cos(omega_half * ev_t[e]), -math.sin(omega_half * ev_t[e]))
+        p = complex(ev_sign[e], 0.0)
+        for k in range(acc.shape[1]):
+            phasors[e, k] = p
+            p *= r
+    acc += np.dot(ev_h[:count].T, phasors)
 
 
 @njit(cache=True)
+def _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, h, t, omega_half, sign):
+    """Hold the boundary term sign · h e^{−iΩ_k t} of state ``state``; add the block when full."""
+    e = counts[state]
+    ev_h[state, e, :] = h
+    ev_sign[state, e] = sign
+    ev_t[state, e] = t
+    counts[state] = e + 1
+    if e + 1 == ev_h.shape[1]:
+        _flush_boundary_terms(bounds[state], ev_h[state], ev_sign[state], ev_t[state], e + 1, omega_half)
+        counts[state] = 0
+
+
+@njit(cache=True, fastmath=True)
 def _open_set_terms(s_open, ta, tb, omega_half, n_h):
     """s_open[m + offset] += ∫_ta^tb e^{imΩ₁t} dt, m = −(N + K − 1) .. N, offset = N + K − 1."""
     offset = s_open.size - 1 - n_h
@@ -382,8 +417,7 @@ def _open_set_terms(s_open, ta, tb, omega_half, n_h):
     pa, pb = za, zb
     s_open[offset] += d
     for m in range(1, offset + 1):
-        w = m * omega_half
-        g = (pb - pa) / (1j * w)
+        g = (pb - pa) * complex(0.0, -1.0 / (m * omega_half))  # ÷ imΩ₁
         if m <= n_h:
             s_open[offset + m] += g
         s_open[offset - m] += g.conjugate()
@@ -406,13 +440,16 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
     n = h.size
     work = np.empty(n, np.complex128)
     jump = np.empty(n, np.complex128)
-    scratch = np.empty(n, np.complex128)
+    powers = np.empty(jump_hat.shape[1], np.complex128)
     t_int = t_start  # start of the current interval (between switches)
     n_h = out_hat.shape[2] - 1
-    if want_lines:
-        _boundary_terms(bounds[state], h, t_start, omega_half, -1.0)
-        if state == 1:
-            pass  # the open interval's length is added when it ends
+    block = EVENT_BLOCK if want_lines else 1
+    ev_h = np.empty((2, block, n), np.complex128)
+    ev_sign = np.empty((2, block))
+    ev_t = np.empty((2, block))
+    counts = np.zeros(2, np.int64)
+    if want_lines:  # the open interval's length is added when it ends
+        _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, h, t_start, omega_half, -1.0)
     n_sw = 0
     h0 = np.empty(n, np.complex128)
     g_now = 0.0  # g at the current grid point
@@ -457,24 +494,18 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
                 break
             rest = dt - tau0
             tau = _locate(h0, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0, rest,
-                          target, g_start, g_end)
+                          target, g_start, g_end, work)  # work: the departure at the switch
             ts = t0 + tau0 + tau
-            for j in range(n):
-                work[j] = h0[j] * np.exp(lam[state, j] * tau)
             if want_lines:  # the interval in the old state ends here
-                _boundary_terms(bounds[state], work, ts, omega_half, 1.0)
+                _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, work, ts, omega_half, 1.0)
                 if state == 1:
                     _open_set_terms(s_open, t_int, ts, omega_half, n_h)
-            _jump(jump_hat[state], partner[state], omega_half, ts, scratch, jump)
-            for i in range(n):
-                acc = jump[i]
-                for j in range(n):
-                    acc += transfer[state, i, j] * work[j]
-                h0[i] = acc
+            _jump(jump_hat[state], partner[state], omega_half, ts, powers, jump)
+            h0[:] = np.dot(transfer[state], work) + jump  # physical state continuous (BLAS)
             state = 1 - state
             t_int = ts
             if want_lines:  # and one in the new state starts
-                _boundary_terms(bounds[state], h0, ts, omega_half, -1.0)
+                _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, h0, ts, omega_half, -1.0)
             tau0 += tau
             if n_sw < max_switches:
                 switch_times[n_sw] = ts
@@ -489,9 +520,11 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
         g_now = g_end
     if want_lines:
         t_end = t_start + k_steps * dt
-        _boundary_terms(bounds[state], h, t_end, omega_half, 1.0)
+        _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, h, t_end, omega_half, 1.0)
         if state == 1:
             _open_set_terms(s_open, t_int, t_end, omega_half, n_h)
+        for s in range(2):
+            _flush_boundary_terms(bounds[s], ev_h[s], ev_sign[s], ev_t[s], counts[s], omega_half)
     return state, n_sw
 
 
