@@ -829,7 +829,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", required=True, metavar="TEST.h5",
                    help="test file (the training file itself: only its test split is scored)")
     p.add_argument("--out", required=True, metavar="EVAL_DIR", help="folder for metrics.json and figures")
-    p.add_argument("--resamples", type=_positive_int, default=200, help="bootstrap resamples for the 95% intervals")
+    p.add_argument("--resamples", type=_positive_int, default=200, help="bootstrap resamples for the 95%% intervals")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout")
     p.set_defaults(handler=_cmd_evaluate)

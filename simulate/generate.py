@@ -366,7 +366,8 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
     elif resume:
         raise InputError(f"--resume: nothing to resume at {out} (no file, no journal)")
     client = _connect(scheduler) if scheduler else None  # a bad address leaves no file behind
-    if not journal.is_dir():
+    created = not journal.is_dir()
+    if created:
         journal.mkdir()
         (journal / _JOURNAL_ID).write_text(identity)
 
@@ -375,7 +376,12 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
         if Path(reuse).resolve() == out.resolve():
             raise InputError(f"--reuse {reuse}: that is the --out file itself")
         missing = [n for n in range(config.n_chunks) if n not in _journal_chunks(journal, config)]
-        reused = reuse_chunks(Path(reuse), config, journal, missing, store_signals)
+        try:
+            reused = reuse_chunks(Path(reuse), config, journal, missing, store_signals)
+        except InputError:  # refused before anything was journaled: leave no trace of this run
+            if created and not any(journal.glob("chunk_*.npz")):
+                shutil.rmtree(journal)
+            raise
         if progress and reused:
             print(f"reused {reused} samples of {reuse} (one chunk simulated again: identical)", file=sys.stderr)
     saved = _journal_chunks(journal, config)

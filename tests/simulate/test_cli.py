@@ -88,3 +88,17 @@ def test_cli_crack_model_names_are_the_crack_models():
     from simulate.crack import CRACK_MODELS
 
     assert set(CRACK_MODEL_NAMES) == set(CRACK_MODELS)
+
+
+def test_every_subcommand_prints_its_help(capsys):
+    # argparse formats help strings with %: a literal "95%" in one of them made `--help` a traceback.
+    import argparse
+
+    from simulate.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert len(sub.choices) >= 8
+    for name, subparser in sub.choices.items():
+        text = subparser.format_help()
+        assert f"crankcrack {name}" in text and "--" in text, name

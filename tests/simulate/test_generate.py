@@ -316,6 +316,7 @@ def test_reuse_takes_the_chunks_of_an_unfinished_run(serial_run, tmp_path, capsy
                  str(running), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert "its unfinished run" in err and "\n" not in err and not (tmp_path / "x.h5").exists()
+    assert not journal_path(tmp_path / "x.h5").exists()  # a refused --reuse leaves no journal behind
 
 
 def test_reuse_refuses_a_file_of_another_protocol_or_other_code(serial_run, tmp_path, capsys, monkeypatch):
