@@ -1,0 +1,48 @@
+"""The model alone on a test file, per speed bin, in seconds (no baselines fitted, unlike
+`crankcrack evaluate`, whose gradient boosting takes 10–25 minutes on a wide banded file).
+
+    python benchmarks/per_speed_auc.py RUN_DIR/model.pt TEST.h5 [--bin-rpm 400]
+
+Prints the presence ROC-AUC for a/h ≥ 10% (and ≥ 5%) over the whole file and per speed bin
+(healthy engines against cracks of that depth, as metrics.json's presence_auc_depth_ge_10pct).
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from sklearn.metrics import roc_auc_score
+
+from learn.data import Normalizer, read_features, read_table
+from learn.train import load_model, predict
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("model")
+    parser.add_argument("data")
+    parser.add_argument("--bin-rpm", type=float, default=400.0)
+    args = parser.parse_args()
+    model, ckpt = load_model(Path(args.model))
+    table = read_table(args.data)
+    x = read_features(args.data, table.index, ckpt.get("relative_levels", False))
+    xn, rn = Normalizer.from_state(ckpt["normalizer"]).apply(x, table.rpm)
+    score = predict(model, xn, rn)["presence"]
+    cracked, depth, rpm = table.cracked, table.depth, table.rpm
+
+    def auc(mask, min_depth):
+        keep = mask & (~cracked | (depth >= min_depth))
+        return roc_auc_score(cracked[keep], score[keep])
+
+    everything = np.ones_like(cracked, bool)
+    print(f"{args.model} on {args.data} ({len(table.index)} simulations): AUC a/h ≥ 10% "
+          f"{auc(everything, 0.10):.3f}, a/h ≥ 5% {auc(everything, 0.05):.3f}")
+    edges = np.arange(np.floor(rpm.min() / 100) * 100, rpm.max() + args.bin_rpm, args.bin_rpm)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (rpm >= lo) & (rpm < hi)
+        if m.sum() > 10 and cracked[m].any() and (~cracked[m]).any():
+            print(f"  {lo:6.0f}–{hi:<6.0f} rpm: {m.sum():5d} simulations, AUC a/h ≥ 10% {auc(m, 0.10):.3f}")
+
+
+if __name__ == "__main__":
+    main()
