@@ -189,3 +189,30 @@ def test_closed_lines_are_the_healthy_twin(files):
         # reduction's accuracy, not to round-off.
         assert np.max(np.abs(cracked.closed_half_orders[ch] - lines)) < 1e-7 * scale
         assert np.max(np.abs(cracked.half_orders[ch] - lines)) > 1e-3 * scale  # the crack does act
+
+
+def test_blocked_boundary_terms_equal_the_direct_sum():
+    # The analysed cycle holds boundary terms in blocks and adds each block by one matrix product
+    # (simulate.fast._boundary_term); the slow form is Σ_e sign_e h_e e^{−iΩ_k t_e}, term by term.
+    from simulate import fast
+
+    rng = np.random.default_rng(3)
+    n, k, omega_half = 7, 11, 2 * np.pi * 25.0
+    events = 2 * fast.EVENT_BLOCK + 37  # two full blocks flushed on the way, a partial one at the end
+    states = rng.integers(0, 2, events)
+    h = rng.standard_normal((events, n)) + 1j * rng.standard_normal((events, n))
+    t = np.sort(rng.random(events)) * 0.08
+    sign = np.where(rng.random(events) < 0.5, -1.0, 1.0)
+    bounds = np.zeros((2, n, k), complex)
+    ev_h = np.empty((2, fast.EVENT_BLOCK, n), complex)
+    ev_sign, ev_t = np.empty((2, fast.EVENT_BLOCK)), np.empty((2, fast.EVENT_BLOCK))
+    counts = np.zeros(2, np.int64)
+    for e in range(events):
+        fast._boundary_term(bounds, ev_h, ev_sign, ev_t, counts, int(states[e]), h[e], t[e], omega_half, sign[e])
+    for s in range(2):
+        fast._flush_boundary_terms(bounds[s], ev_h[s], ev_sign[s], ev_t[s], counts[s], omega_half)
+    phasor = np.exp(-1j * omega_half * np.outer(t, np.arange(k)))  # (events, k)
+    for s in range(2):
+        m = states == s
+        direct = np.einsum("e,ej,ek->jk", sign[m], h[m], phasor[m])
+        assert np.allclose(bounds[s], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
