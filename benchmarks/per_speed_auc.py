@@ -11,9 +11,8 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from sklearn.metrics import roc_auc_score
-
 from learn.data import Normalizer, read_features, read_table
+from learn.metrics import auc_subset
 from learn.train import load_model, predict
 
 
@@ -30,9 +29,8 @@ def main():
     score = predict(model, xn, rn)["presence"]
     cracked, depth, rpm = table.cracked, table.depth, table.rpm
 
-    def auc(mask, min_depth):
-        keep = mask & (~cracked | (depth >= min_depth))
-        return roc_auc_score(cracked[keep], score[keep])
+    def auc(mask, min_depth):  # healthy engines against cracks at least min_depth deep, as metrics.json
+        return auc_subset(cracked[mask], depth[mask], score[mask], min_depth)
 
     everything = np.ones_like(cracked, bool)
     print(f"{args.model} on {args.data} ({len(table.index)} simulations): AUC a/h ≥ 10% "
