@@ -179,8 +179,16 @@ def closed_cycle_pressure(engine: Engine, crank_radius_m: float, heat_j: float, 
         psi = np.asarray(psi_deg, float)
         v_gamma_1, v_gamma, steps = _grid_volumes(engine, crank_radius_m, psi)
     gamma, p0 = engine.polytropic_exponent, engine.ambient_pressure_pa
-    integrand = v_gamma_1 * wiebe_rate(psi, start_deg, engine)
-    cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1]) * steps)])
+    # The heat release is zero outside the burn [ψ_soc, ψ_soc + Δψ]: integrate over the grid
+    # intervals that touch it (one sample of margin each side), the running sum is 0 before and
+    # constant after — the same sums as over the whole grid, at a fraction of the cost.
+    lo = max(int(np.searchsorted(psi, start_deg)) - 1, 0)
+    hi = min(int(np.searchsorted(psi, start_deg + engine.burn_duration_deg, side="right")), psi.size - 1)
+    cumulative = np.zeros(psi.size)
+    if hi > lo:
+        integrand = v_gamma_1[lo: hi + 1] * wiebe_rate(psi[lo: hi + 1], start_deg, engine)
+        cumulative[lo + 1: hi + 1] = np.cumsum(0.5 * (integrand[1:] + integrand[:-1]) * steps[lo:hi])
+        cumulative[hi + 1:] = cumulative[hi]
     v0 = cylinder_volume(math.radians(psi[0]), engine, crank_radius_m)
     p = (p0 * v0**gamma + (gamma - 1.0) * heat_j * cumulative) / v_gamma
     return psi, p
@@ -284,16 +292,27 @@ def pin_forces(engine: Engine, crank_radius_m: float, speed_rpm: float,
                peak_angle_deg: float | None = None, motored: bool = False) -> PinForces:
     """F_p, F_r, F_t of one cylinder sampled over 720° (physics.md §6.3); the combustion
     overrides as in :func:`cycle_pressure`."""
+    omega = speed_rpm * 2.0 * math.pi / 60.0
+    psi, inertia, cos_sum, sin_sum, cos_beta = _cycle_kinematics(
+        crank_radius_m, engine.rod_length_m, engine.reciprocating_mass_kg, omega, samples)
+    p = cycle_pressure(engine, crank_radius_m, psi, peak_pressure_pa, peak_angle_deg, motored)
+    f_p = (p - engine.ambient_pressure_pa) * engine.piston_area_m2 + inertia
+    return PinForces(psi, p, f_p, f_p * cos_sum / cos_beta, f_p * sin_sum / cos_beta)
+
+
+@lru_cache(maxsize=8)
+def _cycle_kinematics(crank_radius_m: float, rod_length_m: float, reciprocating_mass_kg: float,
+                      omega_rad_s: float, samples: int):
+    """ψ grid, inertia force m_rec ẍ_p, cos(θ+β), sin(θ+β) and cos β of the rod (§6.3): the same
+    for every cylinder at one speed, so an engine's cylinders share one evaluation."""
     psi = -360.0 + 720.0 * np.arange(samples) / samples
     theta = np.radians(np.mod(psi, 360.0))
-    omega = speed_rpm * 2.0 * math.pi / 60.0
-    r, length = crank_radius_m, engine.rod_length_m
-    p = cycle_pressure(engine, r, psi, peak_pressure_pa, peak_angle_deg, motored)
-    f_p = (p - engine.ambient_pressure_pa) * engine.piston_area_m2 + \
-        engine.reciprocating_mass_kg * piston_acceleration(theta, r, length, omega)
-    beta = rod_angle(theta, r, length)
-    return PinForces(psi, p, f_p, f_p * np.cos(theta + beta) / np.cos(beta),
-                     f_p * np.sin(theta + beta) / np.cos(beta))
+    inertia = reciprocating_mass_kg * piston_acceleration(theta, crank_radius_m, rod_length_m, omega_rad_s)
+    beta = rod_angle(theta, crank_radius_m, rod_length_m)
+    out = (psi, inertia, np.cos(theta + beta), np.sin(theta + beta), np.cos(beta))
+    for a in out:
+        a.flags.writeable = False  # shared between calls through the cache
+    return out
 
 
 def half_order_coefficients(samples: np.ndarray, harmonics: int) -> np.ndarray:

@@ -265,11 +265,15 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         cr = phi_r[sel]
         for i, (row, order) in enumerate(spec):
             out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
-    transfer = np.array([vinv_all[1 - s] @ vec_all[s] for s in (CLOSED, OPEN)])
     # The jump at a switch is V_new⁻¹ Re Σ Δẑ_n e^{iΩ_n t}; V⁻¹'s rows come in conjugate pairs, so
     # with y = V_new⁻¹ Σ Δẑ_n e^{iΩ_n t}, that is ½(y_j + conj(y_partner(j))): one series.
-    jump_hat = np.array([(vinv_all[1 - s] @ (z_hat[s] - z_hat[1 - s])).T for s in (CLOSED, OPEN)])
-    partner = np.array([[int(np.argmin(np.abs(ev - np.conj(x)))) for x in ev] for ev in lam])
+    if switch_vector is None:  # one state: carrying it over is the identity, and nothing jumps
+        transfer = np.broadcast_to(np.eye(2 * r, dtype=complex), (2, 2 * r, 2 * r)).copy()
+        jump_hat = np.zeros((2, n_h + 1, 2 * r), complex)
+    else:
+        transfer = np.array([vinv_all[1 - s] @ vec_all[s] for s in (CLOSED, OPEN)])
+        jump_hat = np.array([(vinv_all[1 - s] @ (z_hat[s] - z_hat[1 - s])).T for s in (CLOSED, OPEN)])
+    partner = np.array([np.argmin(np.abs(ev[None, :] - np.conj(ev)[:, None]), axis=1) for ev in lam])
     return StateSpace(np.array(lam), np.array(g_row), np.array(out_rows), transfer, jump_hat, partner,
                       g_hat, out_hat, omega_half)
 
@@ -694,6 +698,13 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
             return np.array([steady_state_error(row, n) for row in pair])
     previous = None
     steady, used = False, 0
+    if not switching:  # linear: the start is the periodic solution itself, h ≡ 0 — nothing to settle
+        every = max(1, k_steps // (8 * band))
+        n_sig = math.ceil(k_steps / every)
+        lines = closed_lines(ss, n_lines)
+        return SteadyResponse(lines, np.ascontiguousarray(out_grid[CLOSED][:, ::every]),
+                              every * dt * np.arange(n_sig), np.zeros(0), 1, True, np.zeros(n_out),
+                              int(reduced.basis.shape[1]), lines)
     while used < fast.max_cycles - 1:  # settle: coarse samples, compared cycle to cycle (§7)
         buf = np.empty((n_out, n_coarse))
         state, n_sw = advance_cycle(state, h, used * cycle_s, dt, k_steps, ss.lam, expo, ss.g_row,

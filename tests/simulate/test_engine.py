@@ -88,6 +88,47 @@ def test_closed_cycle_agrees_with_rk4_of_the_first_law(engine):
     assert np.max(np.abs(np.array(out) - exact)) < 2e-3 * exact.max()
 
 
+def _whole_grid_trapezoid(engine, heat, start, psi):
+    # The first law's integral (physics.md §6.2) by the trapezoidal rule over every grid interval.
+    gamma = engine.polytropic_exponent
+    vol = cylinder_volume(np.radians(psi), engine, R)
+    integrand = vol ** (gamma - 1.0) * wiebe_rate(psi, start, engine)
+    cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(np.radians(psi)))])
+    v0 = cylinder_volume(math.radians(psi[0]), engine, R)
+    return (engine.ambient_pressure_pa * v0**gamma + (gamma - 1.0) * heat * cumulative) / vol**gamma
+
+
+@pytest.mark.parametrize("start", [-20.36, -179.99, 150.0, 179.97, 200.0, -260.0])
+def test_closed_cycle_burn_window_equals_whole_grid_sum(engine, start):
+    # Integrating only over the burn window must be the whole-grid trapezoid sum: a burn inside
+    # the cycle, one cut by either end of it, one past its end and one before its start; and on
+    # an uneven grid whose burn lies between two grid points.
+    heat = 1100.0
+    _, p = closed_cycle_pressure(engine, R, heat, start)
+    psi = np.linspace(-180.0, 180.0, 7201)
+    assert np.allclose(p, _whole_grid_trapezoid(engine, heat, start, psi), rtol=1e-13, atol=0)
+    coarse = np.sort(np.concatenate([[-180.0, 180.0], np.random.default_rng(1).uniform(-180, 180, 40)]))
+    _, p = closed_cycle_pressure(engine, R, heat, start, coarse)
+    assert np.allclose(p, _whole_grid_trapezoid(engine, heat, start, coarse), rtol=1e-13, atol=0)
+
+
+def test_pin_forces_share_kinematics_without_aliasing(engine):
+    # The rod kinematics are cached per speed: a second cylinder at the same speed must get the
+    # same forces, and the shared arrays must be read-only so no caller can corrupt the cache.
+    a = pin_forces(engine, R, 1500.0, samples=720)
+    b = pin_forces(engine, R, 1500.0, 5e6, samples=720)
+    assert not np.array_equal(a.radial_n, b.radial_n)
+    assert np.array_equal(a.radial_n, pin_forces(engine, R, 1500.0, samples=720).radial_n)
+    with pytest.raises(ValueError):
+        a.psi_deg[0] = 0.0
+    theta = np.radians(np.mod(a.psi_deg, 360.0))
+    beta = rod_angle(theta, R, engine.rod_length_m)
+    omega = 1500.0 * math.pi / 30.0
+    f_p = (a.pressure_pa - engine.ambient_pressure_pa) * engine.piston_area_m2 + \
+        engine.reciprocating_mass_kg * piston_acceleration(theta, R, engine.rod_length_m, omega)
+    assert np.allclose(a.tangential_n, f_p * np.sin(theta + beta) / np.cos(beta), rtol=1e-14, atol=1e-9)
+
+
 def test_t6_3_calibration_and_cycle_work(engine):
     heat, start = calibrate_combustion(engine, R)
     assert heat == pytest.approx(1136.9, rel=1e-3) and start == pytest.approx(-20.36, abs=0.02)  # prototype

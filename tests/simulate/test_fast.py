@@ -175,6 +175,24 @@ def test_undamped_system_is_a_clear_solver_error():
                                4 * math.pi / load.omega_rad_s, 40, FastSettings(cutoff_hz=1e6))
 
 
+def test_linear_shortcut_equals_stepping_cycles_that_never_switch():
+    """A linear run returns its periodic solution without stepping (it starts on it); the slow
+    path — the same system with a crack whose hysteresis band is never reached, stepped cycle by
+    cycle until the §7 check passes — must give the same lines and signals."""
+    m, (ka, kb), (da, db), load, g = _bilinear_system()
+    cycle = 4 * math.pi / load.omega_rad_s
+    outputs = {"torsion": 0, "axial": 1, "bending_y": 2, "bending_z": 1}
+    args = (sp.csr_matrix(m), (sp.csr_matrix(ka), sp.csr_matrix(kb)), (sp.csr_matrix(da), sp.csr_matrix(db)), load)
+    settings = FastSettings(cutoff_hz=1e6, check_step_s=cycle / 4000, steady_tolerance=1e-9)
+    linear = breathing_steady_state(*args, None, 0.0, np.zeros((3, 0)), outputs, cycle, 40, settings)
+    stepped = breathing_steady_state(*args, g, 1e6, np.zeros((3, 0)), outputs, cycle, 40, settings)
+    assert stepped.switch_times_s.size == 0 and stepped.cycles >= 3 and linear.cycles == 1
+    assert linear.steady and stepped.steady
+    scale = np.abs(stepped.line_coefficients).max()
+    assert np.max(np.abs(linear.line_coefficients - stepped.line_coefficients)) < 1e-10 * scale
+    assert np.allclose(linear.signals, stepped.signals, rtol=0, atol=1e-10 * np.abs(stepped.signals).max())
+
+
 def test_closed_lines_are_the_healthy_twin(files):
     """The closed-state lines a cracked run reports (the dataset's noise reference, issue 6) are
     the lines of the same model with the crack at depth 0, and a linear run's own lines."""
