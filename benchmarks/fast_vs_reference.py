@@ -9,6 +9,11 @@ one is within the reference's own error. The whole grid takes hours on 2 cores (
 half step is the cost); ``--quick`` runs the 1500 rpm, 40-harmonic slice.
 
     OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py [--quick] [--json OUT.json]
+        [--truth-step-us 2.5] [--only RPM,HARM,ELEMENT,DEPTH ...]
+
+Where the fast solver's error is as small as the truth's own (linear channels, shallow cracks),
+"within the reference's error" is decided by the truth's error: rerun such a case with
+``--only`` against a finer truth (``--truth-step-us 1.25``) to see which solver is off.
 """
 
 import argparse
@@ -42,6 +47,10 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", metavar="OUT.json")
+    parser.add_argument("--truth-step-us", type=float, default=2.5,
+                        help="the truth's time step (default 2.5 µs, half the reference's default)")
+    parser.add_argument("--only", action="append", metavar="RPM,HARM,ELEMENT,DEPTH",
+                        help="run only this case (repeatable), e.g. 600,40,5,0.05 or 1500,all,0,0")
     args = parser.parse_args()
     crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
     engine = load_engine(DATA / "engines" / "paper_engine.toml")
@@ -53,6 +62,11 @@ def main():
             for element in (5, 16, 34):
                 for depth in (0.05, 0.2, 0.4):
                     cases.append((rpm, harm, element, depth))
+    if args.only:  # a case that is OVER is rerun against a finer truth: which solver is off?
+        cases = []
+        for text in args.only:
+            rpm, harm, element, depth = text.split(",")
+            cases.append((float(rpm), None if harm == "all" else int(harm), int(element) or None, float(depth)))
     rows, passed = [], 0
     for rpm, harm, element, depth in cases:
         point = OperatingPoint(rpm, harmonics=harm)
@@ -63,7 +77,7 @@ def main():
         t = time.process_time()
         ref = run_simulation(crank, engine, point, crack, SolverSettings())
         t_ref = time.process_time() - t
-        truth = run_simulation(crank, engine, point, crack, SolverSettings(max_time_step_s=2.5e-6))
+        truth = run_simulation(crank, engine, point, crack, SolverSettings(max_time_step_s=args.truth_step_us * 1e-6))
         label = f"{rpm:5.0f} rpm, {'all' if harm is None else harm:>3} harmonics, " + (
             f"element {element:2d} a/h {depth:.2f}" if element else "no crack")
         print(f"{label}: reference {t_ref:.1f} s, fast {t_fast:.2f} s ({t_ref / t_fast:.0f}x), "

@@ -50,6 +50,7 @@ class Table:
     half_orders: int
     schema_version: int
     band_max_hz: float | None = None  # the protocol's spectra.max_hz (lines above it at each speed are NaN)
+    band_min_lines: int = 0  # the protocol's spectra.min_half_orders (lines always carried with max_hz)
 
     def __len__(self):
         return self.index.size
@@ -59,20 +60,23 @@ def read_table(path) -> Table:
     with open_dataset(path) as f:
         ok = np.flatnonzero(read(f, "meta/status") == OK)
         channels = tuple(c.decode() if isinstance(c, bytes) else str(c) for c in read(f, "axes/channel"))
+        max_hz, min_lines = _band(f.attrs["config_toml"])
         return Table(
             path=str(path), index=ok, cracked=read(f, "labels/crack_present")[ok] == 1,
             depth=read(f, "labels/depth_ratio")[ok], web=read(f, "labels/web_index")[ok].astype(np.int64),
             rpm=read(f, "params/rpm_measured")[ok], rpm_true=read(f, "params/rpm")[ok],
             snr_db=read(f, "params/snr_db")[ok], channels=channels,
             web_elements=tuple(int(w) for w in f.attrs["web_elements"]), half_orders=f["spectra"].shape[2],
-            schema_version=int(f.attrs["schema_version"]), band_max_hz=_band_max_hz(f.attrs["config_toml"]))
+            schema_version=int(f.attrs["schema_version"]), band_max_hz=max_hz, band_min_lines=min_lines)
 
 
-def _band_max_hz(config_toml: str) -> float | None:
+def _band(config_toml: str) -> tuple[float | None, int]:
+    """The protocol's band: spectra.max_hz (None: every stored line) and spectra.min_half_orders."""
     import tomllib
 
-    value = tomllib.loads(str(config_toml)).get("spectra", {}).get("max_hz")
-    return None if value is None else float(value)
+    spectra = tomllib.loads(str(config_toml)).get("spectra", {})
+    value = spectra.get("max_hz")
+    return (None if value is None else float(value)), int(spectra.get("min_half_orders", 0))
 
 
 def log_spectra(spectra: np.ndarray) -> np.ndarray:

@@ -62,7 +62,7 @@ def read_signal_file(path: str | Path) -> tuple[dict[str, np.ndarray], float]:
 
 
 def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int,
-                   band_max_hz: float | None = None) -> np.ndarray:
+                   band_max_hz: float | None = None, band_min_lines: int = 0) -> np.ndarray:
     """Half-order amplitudes (channels, K), k = 1..K, of whole cycles of measured signals; with
     ``band_max_hz`` (the training protocol's spectra.max_hz) the lines above it are NaN, as the
     generator leaves them."""
@@ -76,7 +76,7 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
     if missing:
         raise InputError(f"--signal: channel {missing[0]!r} is missing (the model needs {', '.join(channels)})")
     stored = half_orders
-    half_orders = band_lines(stored, band_max_hz, rpm)
+    half_orders = band_lines(stored, band_max_hz, rpm, band_min_lines)
     top_hz = half_orders * rpm / 120.0
     if fs <= 2.0 * top_hz:
         raise InputError(f"--signal: sample rate {fs:g} Hz is too low: line k = {half_orders} at {rpm:g} rpm is "
@@ -104,7 +104,8 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
 def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     model, ckpt = load_model(model_path)
     signals, fs = read_signal_file(signal_path)
-    lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"))
+    lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
+                           int(ckpt.get("band_min_lines", 0)))
     norm = Normalizer.from_state(ckpt["normalizer"])
     x, r = norm.apply(model_inputs(lines[None], ckpt.get("relative_levels", False)), np.array([rpm], float))
     out = predict(model, x, r)

@@ -89,8 +89,9 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
                          "(the baselines are fitted on it)")
     test_table = read_table(data_path)
     for key, value in (("channels", list(test_table.channels)), ("half_orders", test_table.half_orders),
-                       ("web_elements", list(test_table.web_elements)), ("band_max_hz", test_table.band_max_hz)):
-        if ckpt.get(key) != value:
+                       ("web_elements", list(test_table.web_elements)), ("band_max_hz", test_table.band_max_hz),
+                       ("band_min_lines", test_table.band_min_lines)):
+        if ckpt.get(key, 0 if key == "band_min_lines" else None) != value:
             raise InputError(f"--data {data_path}: its {key} ({value}) differ from the model's ({ckpt.get(key)})")
     out_dir.mkdir(parents=True, exist_ok=True)
     split = np.load(split_file)

@@ -202,7 +202,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "dataset_sha256": dataset_hash(data), "dataset_schema_version": table.schema_version,
         "dataset_path": str(Path(data).resolve()),
         "channels": list(table.channels), "half_orders": int(table.half_orders),
-        "band_max_hz": table.band_max_hz,
+        "band_max_hz": table.band_max_hz, "band_min_lines": int(table.band_min_lines),
         "web_elements": list(table.web_elements), "train_config": _plain(asdict(cfg)),
         "relative_levels": cfg.relative_levels,
         "best_epoch": best_epoch, "history": history,

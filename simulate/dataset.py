@@ -64,8 +64,9 @@ def fields(config: DatasetConfig, store_signals: bool) -> list[Field]:
     out = [
         Field("spectra", np.float32, (n_ch, n_k), "channel units (see /axes/channel)",
               "half-order amplitude A(k) (single-sided peak) with measurement noise"
-              + (f"; NaN above {config.max_hz:g} Hz at the sample's speed (outside the band, not simulated)"
-                 if config.max_hz is not None else ""), np.nan),
+              + (f"; NaN above {config.max_hz:g} Hz at the sample's speed"
+                 + (f" and beyond half-order {config.min_half_orders}" if config.min_half_orders else "")
+                 + " (outside the band, not simulated)" if config.max_hz is not None else ""), np.nan),
         Field("labels/crack_present", np.int8, (), "1", "1 = cracked web, 0 = healthy"),
         Field("labels/depth_ratio", np.float64, (), "1", "relative slant depth a/h (0 healthy)"),
         Field("labels/crack_element", np.int16, (), "1", "cracked web element (paper numbering), 0 healthy"),

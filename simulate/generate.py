@@ -63,7 +63,7 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     from .fast import band_limited_cycle, run_fast
 
     n_ch, n_k = len(config.channels), config.half_orders
-    n_band = band_lines(n_k, config.max_hz, draw.rpm)  # lines above a band fixed in Hz stay NaN
+    n_band = band_lines(n_k, config.max_hz, draw.rpm, config.min_half_orders)  # lines above a band fixed in Hz stay NaN
     case = sample_case(config, draw)
     started = time.process_time()
     status, reason = OK, ""

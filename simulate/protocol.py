@@ -76,6 +76,7 @@ class DatasetConfig:
     max_cycles: int
     chunk_size: int
     max_hz: float | None = None  # a band fixed in Hz: lines above max_hz at the sample's speed are not simulated (NaN)
+    min_half_orders: int = 0  # with max_hz: a sample carries at least this many lines (the band's union)
 
     @property
     def digest(self) -> str:
@@ -217,9 +218,18 @@ def load_config(path: str | Path) -> DatasetConfig:
         if max_hz < need:
             raise spec.fail("max_hz", f"must reach half-order {PAPER_IN_BAND + 1} at the top speed "
                                       f"{rpm[1]:g} rpm (≥ {need:g} Hz)")
-        if harmonics is not None and harmonics > band_lines(half_orders, max_hz, rpm[1]):
-            raise op.fail("harmonics", f"must fit the band at the top speed ({band_lines(half_orders, max_hz, rpm[1])} "
-                                       f"half-orders below spectra.max_hz = {max_hz:g} Hz at {rpm[1]:g} rpm)")
+    min_lines = 0
+    if spec.has("min_half_orders"):
+        if max_hz is None:
+            raise spec.fail("min_half_orders", "only extends a band fixed in Hz: set spectra.max_hz too")
+        min_lines = spec.integer("min_half_orders", 0, minimum=1)
+        if min_lines > half_orders:
+            raise spec.fail("min_half_orders", f"must be ≤ spectra.half_orders = {half_orders}")
+    if max_hz is not None:
+        top_lines = band_lines(half_orders, max_hz, rpm[1], min_lines)
+        if harmonics is not None and harmonics > top_lines:
+            raise op.fail("harmonics", f"must fit the band at the top speed ({top_lines} half-orders carried at "
+                                       f"{rpm[1]:g} rpm with spectra.max_hz = {max_hz:g} Hz)")
 
     noise = top.table("noise", {})
     snr = _range(noise, "snr_db", None, minimum=-20.0, maximum=200.0) if noise.has("snr_db") else None
@@ -250,15 +260,18 @@ def load_config(path: str | Path) -> DatasetConfig:
         damping_tolerance=damping_tol, dashpot_tolerance=dashpot_tol, section_tolerance=section_tol,
         half_orders=half_orders, channels=tuple(channel_list), snr_db_range=snr,
         hysteresis_relative=hysteresis, steady_tolerance=steady_tol, max_cycles=max_cycles,
-        chunk_size=chunk_size, max_hz=max_hz)
+        chunk_size=chunk_size, max_hz=max_hz, min_half_orders=min_lines)
 
 
-def band_lines(half_orders: int, max_hz: float | None, rpm: float) -> int:
+def band_lines(half_orders: int, max_hz: float | None, rpm: float, min_lines: int = 0) -> int:
     """How many lines k = 1..K one sample carries: all K, or those at most max_hz at its speed
-    (half-order k is at k·rpm/120 Hz; a band fixed in Hz reaches 3 kHz at 600 rpm as at 3,000)."""
+    (half-order k is at k·rpm/120 Hz; a band fixed in Hz reaches 3 kHz at 600 rpm as at 3,000),
+    but at least ``min_lines`` (the union of a Hz band and a half-order band: 3 kHz at low speed,
+    240 half-orders at high speed)."""
     if max_hz is None:
         return half_orders
-    return max(1, min(half_orders, int(math.floor(max_hz * 120.0 / rpm * (1.0 + 1e-12)))))
+    in_hz = int(math.floor(max_hz * 120.0 / rpm * (1.0 + 1e-12)))
+    return max(1, min(half_orders, max(in_hz, min_lines)))
 
 
 # ----------------------------------------------------------------------------- one sample
@@ -348,7 +361,7 @@ def sample_case(config: DatasetConfig, draw: SampleDraw) -> Case:
     if config.max_hz is not None:
         # A fixed-frame line k is made of rotating-frame lines k ± 2 (the shaft turns at half-order 2,
         # D17): simulate two lines beyond the band so its top fixed-frame lines are whole.
-        band = min(band, band_lines(band, config.max_hz, draw.rpm) + 2)
+        band = min(band, band_lines(band, config.max_hz, draw.rpm, config.min_half_orders) + 2)
     point = OperatingPoint(draw.rpm, draw.peak_pressure_pa, config.harmonics, band, cylinders)
     damping = DampingSpec(ratio_first=BASE_DAMPING.ratio_first * draw.damping_factor,
                           ratio_upper=BASE_DAMPING.ratio_upper * draw.damping_factor,

@@ -40,6 +40,10 @@ def test_lines_above_a_band_fixed_in_hz_are_nan_as_the_generator_leaves_them(lea
     got = measured_lines(signals, fs, rpm, CHANNELS, lines.shape[1], band_max_hz=max_hz)
     assert n == lines.shape[1] // 2 and np.all(np.isnan(got[:, n:]))
     assert np.max(np.abs(got[:, :n] - lines[:, :n]) / lines.max(axis=1, keepdims=True)) < 1e-4
+    # The union with a half-order band (spectra.min_half_orders): at least 3/4 of the stored lines.
+    m = 3 * lines.shape[1] // 4
+    got = measured_lines(signals, fs, rpm, CHANNELS, lines.shape[1], band_max_hz=max_hz, band_min_lines=m)
+    assert np.all(np.isfinite(got[:, :m])) and np.all(np.isnan(got[:, m:]))
 
 
 @pytest.fixture(scope="module")

@@ -115,24 +115,30 @@ def test_evaluate_writes_every_metric_with_intervals_and_figures(run, learnable,
     assert roc_auc_score(pred["crack_present"], pred["model_probability"]) == pytest.approx(m["model"]["presence_auc"], abs=1e-4)
 
 
-def test_a_band_fixed_in_hz_trains_evaluates_and_is_not_mixed_with_another_band(learnable, tmp_path):
-    # The learnable protocol with spectra.max_hz = 1 kHz (50–80 of its 80 lines, by speed): NaN
-    # lines reach neither the network nor the baselines, and the checkpoint records the band, so
-    # a file of another band is refused.
+@pytest.mark.parametrize("band, min_lines", [("max_hz = 1000.0", 0), ("max_hz = 1000.0\nmin_half_orders = 60", 60)])
+def test_a_band_fixed_in_hz_trains_evaluates_and_is_not_mixed_with_another_band(learnable, tmp_path, band, min_lines):
+    # The learnable protocol with spectra.max_hz = 1 kHz (50–80 of its 80 lines, by speed; with
+    # min_half_orders = 60 the union, 60–80): NaN lines reach neither the network nor the
+    # baselines, and the checkpoint records the band, so a file of another band is refused.
     from simulate.generate import generate
     from simulate.protocol import load_config
 
     from .conftest import learnable_config
 
     path = learnable_config(tmp_path, samples=40)
-    path.write_text(path.read_text().replace("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0"))
+    path.write_text(path.read_text().replace("half_orders = 80", "half_orders = 80\n" + band))
     banded = tmp_path / "banded.h5"
     generate(load_config(path), banded, workers=2, progress=False)
     with h5py.File(banded, "r") as f:
-        assert np.isnan(f["spectra"][:]).any()
+        spectra, rpm = f["spectra"][:], f["params/rpm"][:]
+    from simulate.protocol import band_lines
+
+    carried = np.isfinite(spectra[:, 0, :]).sum(axis=1)  # lines each sample carries
+    assert np.isnan(spectra).any() and carried.min() >= max(min_lines, 50)
+    assert np.array_equal(carried, [band_lines(80, 1000.0, r, min_lines) for r in rpm])
     train(banded, tmp_path / "run", TrainConfig(epochs=3, batch_size=16, width=4, hidden=8, seed=1), progress=False)
     model, ckpt = load_model(tmp_path / "run" / "model.pt")
-    assert ckpt["band_max_hz"] == 1000.0
+    assert ckpt["band_max_hz"] == 1000.0 and ckpt["band_min_lines"] == min_lines
     assert all(torch.isfinite(v).all() for v in model.state_dict().values())
     m = evaluate(tmp_path / "run" / "model.pt", banded, tmp_path / "eval", resamples=10, progress=False)
     assert m["model"]["presence_auc"] is not None and np.isfinite(m["model"]["presence_auc"])

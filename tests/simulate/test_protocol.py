@@ -22,7 +22,7 @@ def write(tmp_path, text):
 
 @pytest.mark.parametrize("name", ["paper", "realistic", "realistic_shifted", "smoke", "demo",
                                   "realistic_snr20", "realistic_snr30", "realistic_snr40", "realistic_hz",
-                                  "realistic_hz_snr30"])
+                                  "realistic_hz_snr30", "realistic_union", "realistic_union_snr30"])
 def test_shipped_configs_load(name):
     c = load_config(CONFIGS / f"{name}.toml")
     assert c.samples >= 1 and c.webs
@@ -31,7 +31,14 @@ def test_shipped_configs_load(name):
 
         assert c.max_hz == 3000.0 and band_lines(c.half_orders, c.max_hz, c.rpm_range[0]) == 600
         assert band_lines(c.half_orders, c.max_hz, c.rpm_range[1]) == 120 and c.harmonics is None
-    if name == "realistic_hz_snr30":
+    if name.startswith("realistic_union"):  # at least 3 kHz and at least 240 half-orders
+        from simulate.protocol import band_lines
+
+        lines = [band_lines(c.half_orders, c.max_hz, rpm, c.min_half_orders) for rpm in (600.0, 1000.0, 3000.0)]
+        assert lines == [600, 360, 240] and c.harmonics is None
+    if name == "realistic_union_snr30":
+        assert c.snr_db_range == (30.0, 30.0) and c.seed != load_config(CONFIGS / "realistic_union.toml").seed
+    elif name == "realistic_hz_snr30":
         assert c.snr_db_range == (30.0, 30.0) and c.seed != load_config(CONFIGS / "realistic_hz.toml").seed
     elif name.startswith("realistic_snr"):
         snr = float(name[-2:])
@@ -73,6 +80,9 @@ def test_pin_and_journal_side_webs():
     ("half_orders = 80", "half_orders = 80\nmax_hz = 800.0", "spectra.max_hz"),  # < line 41 at 2,400 rpm
     ("half_orders = 80", "half_orders = 80\nmax_hz = -3000.0", "spectra.max_hz"),
     ("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0", "band at the top speed"),  # harmonics below
+    ("half_orders = 80", "half_orders = 80\nmin_half_orders = 60", "set spectra.max_hz too"),
+    ("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0\nmin_half_orders = 90", "spectra.min_half_orders"),
+    ("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0\nmin_half_orders = 0", "spectra.min_half_orders"),
 ])
 def test_bad_config_is_one_line_naming_the_key(tmp_path, old, new, message):
     assert old in SMOKE
@@ -127,3 +137,6 @@ def test_band_fixed_in_hz_keeps_the_lines_below_max_hz():
     assert band_lines(600, 3000.0, 1234.0) == int(3000.0 * 120 / 1234.0) == 291
     assert band_lines(240, 3000.0, 600.0) == 240  # never more than the stored K
     assert band_lines(240, None, 3000.0) == 240  # no band: every stored line
+    # The union with a half-order band: at least min_lines, never more than the stored K.
+    assert band_lines(600, 3000.0, 3000.0, 240) == 240 and band_lines(600, 3000.0, 600.0, 240) == 600
+    assert band_lines(600, 3000.0, 1234.0, 240) == 291 and band_lines(200, 3000.0, 3000.0, 240) == 200
