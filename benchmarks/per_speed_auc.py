@@ -1,10 +1,11 @@
 """The model alone on a test file, per speed bin, in seconds (no baselines fitted, unlike
 `crankcrack evaluate`, whose gradient boosting takes 10–25 minutes on a wide banded file).
 
-    python benchmarks/per_speed_auc.py RUN_DIR/model.pt TEST.h5 [--bin-rpm 400]
+    python benchmarks/per_speed_auc.py RUN_DIR/model.pt TEST.h5 [--bin-rpm 400] [--bootstrap 200]
 
 Prints the presence ROC-AUC for a/h ≥ 10% (and ≥ 5%) over the whole file and per speed bin
-(healthy engines against cracks of that depth, as metrics.json's presence_auc_depth_ge_10pct).
+(healthy engines against cracks of that depth, as metrics.json's presence_auc_depth_ge_10pct),
+and with ``--bootstrap N`` the 95% interval of the whole-file AUCs over N resamples of simulations.
 """
 
 import argparse
@@ -21,6 +22,7 @@ def main():
     parser.add_argument("model")
     parser.add_argument("data")
     parser.add_argument("--bin-rpm", type=float, default=400.0)
+    parser.add_argument("--bootstrap", type=int, default=0, metavar="N", help="resamples for a 95%% interval")
     args = parser.parse_args()
     model, ckpt = load_model(Path(args.model))
     table = read_table(args.data)
@@ -35,6 +37,13 @@ def main():
     everything = np.ones_like(cracked, bool)
     print(f"{args.model} on {args.data} ({len(table.index)} simulations): AUC a/h ≥ 10% "
           f"{auc(everything, 0.10):.3f}, a/h ≥ 5% {auc(everything, 0.05):.3f}")
+    if args.bootstrap:
+        rng = np.random.default_rng(0)
+        draws = [rng.integers(0, cracked.size, cracked.size) for _ in range(args.bootstrap)]
+        for min_depth in (0.10, 0.05):
+            values = [auc_subset(cracked[i], depth[i], score[i], min_depth) for i in draws]
+            lo, hi = np.quantile(values, [0.025, 0.975])
+            print(f"  95% bootstrap interval, AUC a/h ≥ {100 * min_depth:.0f}%: [{lo:.3f}, {hi:.3f}] ({args.bootstrap} resamples)")
     edges = np.arange(np.floor(rpm.min() / 100) * 100, rpm.max() + args.bin_rpm, args.bin_rpm)
     for lo, hi in zip(edges[:-1], edges[1:]):
         m = (rpm >= lo) & (rpm < hi)
