@@ -70,6 +70,10 @@ class Scored:
         return with_intervals(compute, t["cracked"].size, rng, resamples)
 
 
+# Checkpoint keys added after the first checkpoints were written, and what an older one means.
+CHECKPOINT_DEFAULTS = {"band_min_lines": 0}
+
+
 def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path, resamples: int = 200,
              progress: bool = True, figures: bool = True) -> dict:
     started = time.perf_counter()
@@ -91,7 +95,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     for key, value in (("channels", list(test_table.channels)), ("half_orders", test_table.half_orders),
                        ("web_elements", list(test_table.web_elements)), ("band_max_hz", test_table.band_max_hz),
                        ("band_min_lines", test_table.band_min_lines)):
-        if ckpt.get(key, 0 if key == "band_min_lines" else None) != value:
+        if ckpt.get(key, CHECKPOINT_DEFAULTS.get(key)) != value:
             raise InputError(f"--data {data_path}: its {key} ({value}) differ from the model's ({ckpt.get(key)})")
     out_dir.mkdir(parents=True, exist_ok=True)
     split = np.load(split_file)

@@ -698,9 +698,11 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
             return np.array([steady_state_error(row, n) for row in pair])
     previous = None
     steady, used = False, 0
+    # The analysed cycle's signal samples: every ``every``-th grid point (at least 8 per period of
+    # the band's top line).
+    every = max(1, k_steps // (8 * band))
+    n_sig = math.ceil(k_steps / every)
     if not switching:  # linear: the start is the periodic solution itself, h ≡ 0 — nothing to settle
-        every = max(1, k_steps // (8 * band))
-        n_sig = math.ceil(k_steps / every)
         lines = closed_lines(ss, n_lines)
         return SteadyResponse(lines, np.ascontiguousarray(out_grid[CLOSED][:, ::every]),
                               every * dt * np.arange(n_sig), np.zeros(0), 1, True, np.zeros(n_out),
@@ -722,10 +724,7 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
                 steady = True
                 break
         previous = buf
-    # The analysed cycle: the exact line integrals (no aliasing), and signal samples every
-    # ``every`` grid points (at least 8 per period of the band's top line).
-    every = max(1, k_steps // (8 * band))
-    n_sig = math.ceil(k_steps / every)
+    # The analysed cycle: the exact line integrals (no aliasing) and the signal samples.
     buf = np.empty((n_out, n_sig))
     bounds = np.zeros((2, n_state, n_lines), complex)
     n_h = ss.out_hat.shape[2] - 1
