@@ -14,12 +14,11 @@ import json
 from pathlib import Path
 
 import numpy as np
-from scipy.special import expit
 
 from learn.data import Normalizer, read_features, read_table
-from learn.evaluate import Scored, _alarm_threshold
+from learn.evaluate import Scored, model_scored
 from learn.metrics import METRIC_KEYS
-from learn.train import load_model, predict
+from learn.train import load_model
 
 BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
 
@@ -35,12 +34,7 @@ def model_scores(model_path, test_path):
     test = read_table(test_path)
     xv, rv = norm.apply(read_features(train_path, train.index[va], relative), train.rpm[va])
     xt, rt = norm.apply(read_features(test_path, test.index, relative), test.rpm)
-    pv, pt = predict(model, xv, rv), predict(model, xt, rt)
-    thr = _alarm_threshold(pv["presence"][~train.cracked[va]])
-    q, margin = pt["depth"], ckpt["depth_interval_margin"]
-    scored = Scored(pt["presence"], pt["presence"] > thr, expit(pt["presence"] / ckpt["temperature"]),
-                    np.maximum(q[:, 1], 0.0), (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin),
-                    pt["location"].argmax(1))
+    scored = model_scored(model, ckpt, xv, rv, ~train.cracked[va], xt, rt)
     t = {"cracked": test.cracked, "depth": test.depth, "web": test.web, "rpm": test.rpm}
     return scored, t, test.web_elements
 

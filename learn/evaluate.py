@@ -74,6 +74,21 @@ class Scored:
 CHECKPOINT_DEFAULTS = {"band_min_lines": 0}
 
 
+def model_scored(model, ckpt: dict, x_val, rpm_val, healthy_val, x_test, rpm_test) -> Scored:
+    """The model's test outputs as every metric reads them (inputs already normalised): alarm when the
+    presence logit exceeds the 1%-false-alarm level of the healthy validation samples, probability with
+    the checkpoint's temperature, depth = the median quantile, the 90% interval widened by the
+    checkpoint's split-conformal margin, location = the top-1 web."""
+    from scipy.special import expit
+
+    pv, pt = predict(model, x_val, rpm_val), predict(model, x_test, rpm_test)
+    thr = _alarm_threshold(pv["presence"][healthy_val])
+    q, margin = pt["depth"], ckpt["depth_interval_margin"]
+    return Scored(pt["presence"], pt["presence"] > thr, expit(pt["presence"] / ckpt["temperature"]),
+                  np.maximum(q[:, 1], 0.0), (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin),
+                  pt["location"].argmax(1))
+
+
 def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path, resamples: int = 200,
              progress: bool = True, figures: bool = True) -> dict:
     started = time.perf_counter()
@@ -129,15 +144,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     # The model: calibrated probability, alarm at 1% false alarms on healthy validation samples.
     xv, rv = norm.apply(x_train_all[va], train_table.rpm[va])
     xt, rt = norm.apply(x_test, t["rpm"])
-    pv, pt = predict(model, xv, rv), predict(model, xt, rt)
-    temp, margin = ckpt["temperature"], ckpt["depth_interval_margin"]
-    thr = _alarm_threshold(pv["presence"][~train_table.cracked[va]])
-    from scipy.special import expit
-
-    prob = expit(pt["presence"] / temp)
-    q = pt["depth"]
-    methods["model"] = Scored(pt["presence"], pt["presence"] > thr, prob, np.maximum(q[:, 1], 0.0),
-                              (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin), pt["location"].argmax(1))
+    methods["model"] = model_scored(model, ckpt, xv, rv, ~train_table.cracked[va], xt, rt)
 
     # Baseline 1: R_c threshold on the best validation channel.
     rc_train, rc_test = crack_index_features(x_train_all[:, :n_ch]), crack_index_features(x_test[:, :n_ch])

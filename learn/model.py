@@ -1,6 +1,7 @@
 """The crack classifier: a 1D CNN over half-order lines with three heads.
 
-Input: normalised log half-order amplitudes (channels × K lines) and the normalised reported rpm.
+Input: normalised log half-order amplitudes (channels × K lines) and, with ``use_rpm``, the
+normalised reported rpm (off in the shipped configs: it does not extrapolate past the trained speeds).
 The convolution runs along the line axis (neighbouring half-orders share resonances and the
 crack's line families); a 1×1 convolution narrows them to ``bottleneck`` channels (8 in the
 shipped config); they are flattened, not pooled, because *which* line carries energy matters
@@ -32,7 +33,7 @@ class ModelConfig:
     hidden: int = 128
     dropout: float = 0.1
     bottleneck: int = 0  # > 0: a 1×1 convolution to this many channels before flattening
-    use_rpm: bool = True  # False: the reported speed is not an input (speed-extrapolation studies)
+    use_rpm: bool = True  # True for checkpoints older than the option; TrainConfig (shipped: False) sets it
 
     def as_dict(self) -> dict:
         return asdict(self)

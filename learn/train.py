@@ -54,7 +54,7 @@ class TrainConfig:
     hidden: int = 128
     dropout: float = 0.1
     bottleneck: int = 8  # learn.model.ModelConfig.bottleneck (0 = none)
-    use_rpm: bool = True  # learn.model.ModelConfig.use_rpm
+    use_rpm: bool = False  # learn.model.ModelConfig.use_rpm; off: rpm does not extrapolate (README)
     threads: int = 2  # fixed, so the same seed gives the same weights on any CPU count
     relative_levels: bool = True  # add lines relative to the in-band mean level (learn.data.model_inputs)
     train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged

@@ -157,9 +157,8 @@ class _Triplets:
         self.rows, self.cols, self.vals = [], [], []
 
     def add_block(self, idx: np.ndarray, block: np.ndarray) -> None:
-        r, c = np.meshgrid(idx, idx, indexing="ij")
-        self.rows.append(r.ravel())
-        self.cols.append(c.ravel())
+        self.rows.append(np.repeat(idx, idx.size))  # row-major (i, j) pairs of the block
+        self.cols.append(np.broadcast_to(idx, (idx.size, idx.size)).ravel())
         self.vals.append(block.ravel())
 
     def add_diagonal(self, idx, values) -> None:

@@ -496,7 +496,7 @@ SINGLE_CYLINDER = Path(__file__).resolve().parents[1] / "data" / "crankshafts" /
 SINGLE_CYLINDER_MOUTH_OFFSET_M = 0.002  # keeps the slot's mouth off the section step at r = 25.5 mm
 
 
-def _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress, edge_refinement=1.0,
+def _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress, edge_refinement,
                               n_ordered=6) -> dict:
     """The paper's single-cylinder crankshaft, crack in web element 5 (paper §5.3, Fig. 6)."""
     from .crack import CRACK_MODELS

@@ -306,6 +306,13 @@ _TH, _TW = np.polynomial.legendre.leggauss(24)
 _TH, _TW = (_TH + 1) * math.pi / 4, _TW * math.pi / 4  # x = a sin θ removes the 1/√ singularity
 
 
+@lru_cache(maxsize=8)
+def _gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    nodes, weights = np.polynomial.legendre.leggauss(n)  # its Newton polish is most of a crack element's cost
+    nodes.flags.writeable = weights.flags.writeable = False  # shared between calls
+    return nodes, weights
+
+
 def crack_flexibility_exact(width_m: float, thickness_m: float, depth_ratio: float, material: Material,
                             mouth_sign: int = -1, lean_sign: int = 1,
                             options: CrackModelOptions = CrackModelOptions(tractions="exact"),
@@ -339,9 +346,9 @@ def crack_flexibility_exact(width_m: float, thickness_m: float, depth_ratio: flo
     # The strip's mode-III compliance for the real inclined crack (uniform-load factor, applied to
     # every traction profile: exact for uniform loads, an approximation for the torsion profile).
     kappa3 = inclined_mode3_factor(depth_ratio, options.angle_deg)
-    yq, yw = np.polynomial.legendre.leggauss(n_width)
+    yq, yw = _gauss_legendre(n_width)
     yq, yw = yq * w / 2, yw * w / 2
-    aq, aw = np.polynomial.legendre.leggauss(n_depth)
+    aq, aw = _gauss_legendre(n_depth)
     aq, aw = (aq + 1) * alpha / 2, aw * alpha / 2
     # Through-depth positions of every depth's kernel nodes, (n_depth, n_θ); the torsion field on
     # all of them at once (separable series).

@@ -76,7 +76,8 @@ def timoshenko3_mass(length_m: float, section: SectionProperties, density_kg_m3:
     shape_gram = (length_m / 30.0) * np.array([[4.0, 2.0, -1.0], [2.0, 16.0, 2.0], [-1.0, 2.0, 4.0]])
     inertia = density_kg_m3 * np.diag([s.area_m2, s.area_m2, s.area_m2, s.polar_moment_m4,
                                        s.second_moment_y_m4, s.second_moment_z_m4])
-    return np.kron(shape_gram, inertia)
+    # np.kron(shape_gram, inertia), written as the outer product it is (the same products, cheaper)
+    return (shape_gram[:, None, :, None] * inertia[None, :, None, :]).reshape(18, 18)
 
 
 def _bending_block(length_m: float, phi: float) -> np.ndarray:
@@ -181,6 +182,8 @@ def local_frame(first_m: np.ndarray, last_m: np.ndarray, reference: np.ndarray) 
 
 def to_global(matrix_local: np.ndarray, rotation: np.ndarray) -> np.ndarray:
     """Λᵀ A' Λ with Λ = I ⊗ R_e, one R_e block per translation/rotation triple (§1.6)."""
-    n_blocks = matrix_local.shape[0] // 3
-    lam = np.kron(np.eye(n_blocks), rotation)
+    n = matrix_local.shape[0]
+    lam = np.zeros((n, n))
+    for o in range(0, n, 3):  # the block diagonal of np.kron(I, R_e), without its general-case cost
+        lam[o:o + 3, o:o + 3] = rotation
     return lam.T @ matrix_local @ lam

@@ -293,6 +293,9 @@ def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:
 # ----------------------------------------------------------------------------- compiled cycle
 
 
+# Compiled without fastmath: its reassociation made a process that compiles these kernels and one that
+# loads them from numba's cache round differently (1e-11 on chattering webs after thousands of
+# switches), which a resumed or --reuse'd dataset's bit-for-bit probe refuses. Cost: ≤ 6% (README).
 @njit(cache=True)
 def _series(coef, omega_half, t):
     """Σ_n coef[n] e^{iΩ_n t} (complex), n = 0..N, by phasor recurrence; and its t-derivative."""
@@ -323,7 +326,7 @@ def _jump(coef, partner, omega_half, t, powers, out):
         out[j] = 0.5 * (y[j] + y[partner[j]].conjugate())
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau):
     """g and ġ at t0 + τ for the departure h given at t0; h_tau receives the departure there."""
     gh = complex(0.0, 0.0)
@@ -410,7 +413,7 @@ def _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, h, t, omega_half,
         counts[state] = 0
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _open_set_terms(s_open, ta, tb, omega_half, n_h):
     """s_open[m + offset] += ∫_ta^tb e^{imΩ₁t} dt, m = −(N + K − 1) .. N, offset = N + K − 1."""
     offset = s_open.size - 1 - n_h
@@ -429,7 +432,7 @@ def _open_set_terms(s_open, ta, tb, omega_half, n_h):
         pb *= zb
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_hat, transfer,
                   jump_hat, partner, out_rows, out_grid, out_hat, omega_half, eps, switching, record_every,
                   out_buf, want_lines, bounds, s_open, switch_times, max_switches):

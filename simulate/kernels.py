@@ -3,7 +3,11 @@
 At ~456 dofs one step is a few thousand flops: NumPy/SciPy call overhead, not arithmetic,
 dominated the pure-Python loop (~80 µs/step). Here the whole run between two crack switches is one
 compiled call, with the symmetric matrices in LAPACK's lower band storage (no gathers, contiguous
-inner loops). ``fastmath`` lets reductions vectorise; results stay deterministic for one build. The Python path in :mod:`simulate.transient` stays as the reference it is tested
+inner loops). ``fastmath`` lets reductions vectorise (1.6× faster than strict IEEE order). Its
+reassociation can make a process that compiles these kernels and one that loads them from numba's
+cache round differently in the last digits (it did for the fast solver's kernels); the reference
+solver makes no datasets, so it keeps the speed, and simulate/fast.py, which does, is compiled
+without fastmath. The Python path in :mod:`simulate.transient` stays as the reference it is tested
 against; events (sub-steps, switching) are always handled there.
 """
 

@@ -193,8 +193,9 @@ def test_shipped_training_configs_load():
     assert default == TrainConfig()  # the file states the defaults
     speed = load_train_config(configs / "train_speed_extrapolation.toml", epochs=3)
     assert speed.rpm_max_train == 2400.0 and speed.epochs == 3
-    no_rpm = load_train_config(configs / "train_speed_extrapolation_no_rpm.toml")
-    assert no_rpm == dataclasses.replace(load_train_config(configs / "train_speed_extrapolation.toml"), use_rpm=False)
+    assert not default.use_rpm and not speed.use_rpm
+    with_rpm = load_train_config(configs / "train_speed_extrapolation_with_rpm.toml")
+    assert with_rpm == dataclasses.replace(load_train_config(configs / "train_speed_extrapolation.toml"), use_rpm=True)
 
 
 def test_bottleneck_shrinks_the_dense_input_and_older_configs_load_without_it():

@@ -234,3 +234,40 @@ def test_blocked_boundary_terms_equal_the_direct_sum():
         m = states == s
         direct = np.einsum("e,ej,ek->jk", sign[m], h[m], phasor[m])
         assert np.allclose(bounds[s], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
+
+
+_COMPILED_RUN = """
+import hashlib, sys
+import numpy as np
+from simulate.assembly import Crack
+from simulate.crankshaft import load_crankshaft
+from simulate.engine import load_engine
+from simulate.fast import run_fast
+from simulate.loads import OperatingPoint
+crank, engine = load_crankshaft(sys.argv[1]), load_engine(sys.argv[2])
+digest = hashlib.sha256()
+# A quiet web first (it triggers the compilation), then a chattering one: thousands of switches, so
+# a last-digit difference grows into a visible one.
+for rpm, crack in ((600.0, Crack(16, 0.2)), (3000.0, Crack(34, 0.45))):
+    fast = run_fast(crank, engine, OperatingPoint(rpm, harmonics=40), crack)
+    for channel in sorted(fast.half_orders):
+        digest.update(np.ascontiguousarray(fast.half_orders[channel]).tobytes())
+print(digest.hexdigest())
+"""
+
+
+def test_freshly_compiled_kernels_give_the_same_bits_as_cached_ones(tmp_path):
+    """Same config → same bits, also between a process that compiles the fast solver's numba kernels
+    and one that loads them from the cache (a fresh clone's first run vs its resume): the kernels
+    are built without fastmath, whose reassociation made the two differ by 1e-11 on chattering webs."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), OMP_NUM_THREADS="1")
+    args = [sys.executable, "-c", _COMPILED_RUN, str(DATA / "crankshafts" / "paper_4cyl.toml"),
+            str(DATA / "engines" / "paper_engine.toml")]
+    fresh = subprocess.run(args, env=env, capture_output=True, text=True, check=True).stdout
+    assert any((tmp_path / "numba").rglob("*.nbc")), "the first run did not write the kernel cache"
+    cached = subprocess.run(args, env=env, capture_output=True, text=True, check=True).stdout
+    assert len(fresh.strip()) == 64 and fresh == cached
