@@ -17,8 +17,9 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The whole pipeline on a small dataset, with progress all the way: 7.9 minutes on a fresh clone (2 cores,
-# warm pip cache; a cold venv install adds ~3 minutes). Rerunning it reuses the finished dataset.
+# The whole pipeline on a small dataset, with progress all the way: 2 min 34 s on a fresh clone with the
+# venv installed (2 cores, 2026-12-17; a cold venv install adds ~3 minutes). Rerunning it reuses the
+# finished dataset.
 CC := $(VENV)/bin/crankcrack
 demo: $(STAMP)
 	@mkdir -p runs/demo reports
