@@ -22,7 +22,8 @@ def write(tmp_path, text):
 
 @pytest.mark.parametrize("name", ["paper", "realistic", "realistic_shifted", "smoke", "demo",
                                   "realistic_snr20", "realistic_snr30", "realistic_snr40", "realistic_hz",
-                                  "realistic_hz_snr30", "realistic_union", "realistic_union_snr30"])
+                                  "realistic_hz_snr30", "realistic_union", "realistic_union_snr30",
+                                  "realistic_union_no_nuisance", "realistic_union_no_nuisance_snr30"])
 def test_shipped_configs_load(name):
     c = load_config(CONFIGS / f"{name}.toml")
     assert c.samples >= 1 and c.webs
@@ -38,6 +39,17 @@ def test_shipped_configs_load(name):
         assert lines == [600, 360, 240] and c.harmonics is None
     if name == "realistic_union_snr30":
         assert c.snr_db_range == (30.0, 30.0) and c.seed != load_config(CONFIGS / "realistic_union.toml").seed
+    elif name.startswith("realistic_union_no_nuisance"):  # the union protocol with every nuisance at zero
+        import dataclasses
+
+        union = load_config(CONFIGS / ("realistic_union_snr30.toml" if name.endswith("snr30") else "realistic_union.toml"))
+        nuisances = ("pressure_scatter", "angle_scatter_deg", "weak_probability", "misfire_probability",
+                     "bearing_stiffness_tolerance", "damping_tolerance", "dashpot_tolerance", "section_tolerance")
+        assert all(getattr(c, k) == 0.0 for k in nuisances) and all(getattr(union, k) > 0.0 for k in nuisances)
+        same = ("webs", "healthy_fraction", "depth_range", "rpm_range", "peak_pressure_range_pa", "harmonics",
+                "half_orders", "max_hz", "min_half_orders", "channels", "snr_db_range", "hysteresis_relative",
+                "steady_tolerance")
+        assert all(getattr(c, k) == getattr(union, k) for k in same), dataclasses.asdict(c).keys()
     elif name == "realistic_hz_snr30":
         assert c.snr_db_range == (30.0, 30.0) and c.seed != load_config(CONFIGS / "realistic_hz.toml").seed
     elif name.startswith("realistic_snr"):
