@@ -4,7 +4,8 @@
 (11–25 minutes on 2 cores); comparing training settings needs only the model. This prints the
 model's METRIC_KEYS exactly as `evaluate` computes them (same alarm threshold on healthy
 validation samples, same temperature and conformal margin), then where they come from: the
-probability of detection and the depth error per depth band, per web and per speed band.
+probability of detection and the depth error per depth band, per web and per speed band, and the
+POD of shallow cracks at a threshold set to exactly 1% false alarms on the test's healthy engines.
 
     python benchmarks/model_metrics.py RUN_DIR/model.pt TEST.h5 [--resamples 50] [--json OUT.json]
 """
@@ -21,6 +22,7 @@ from learn.metrics import METRIC_KEYS
 from learn.train import load_model
 
 BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
+SHALLOW = (0.02, 0.05, 0.08, 0.10, 0.15, 0.20)
 
 
 def model_scores(model_path, test_path):
@@ -42,7 +44,14 @@ def model_scores(model_path, test_path):
 def breakdown(s: Scored, t: dict, web_elements) -> dict:
     c, a = t["cracked"], t["depth"]
     err = 100.0 * (s.depth - a)
-    out = {"false_alarm_rate": float(s.decision[~c].mean()), "by_depth": [], "by_web": [], "by_speed": []}
+    out = {"false_alarm_rate": float(s.decision[~c].mean()), "by_depth": [], "by_web": [], "by_speed": [],
+           "pod_at_test_1pct": []}
+    # The same score with its threshold at exactly 1% false alarms on this test set's healthy engines:
+    # compares models whose validation-set thresholds came out more or less strict.
+    thr = np.quantile(s.score[~c], 0.99)
+    for lo, hi in zip(SHALLOW[:-1], SHALLOW[1:]):
+        m = c & (a >= lo) & (a < hi)
+        out["pod_at_test_1pct"].append({"depth": [lo, hi], "n": int(m.sum()), "pod": float((s.score[m] > thr).mean())})
     for lo, hi in zip(BANDS[:-1], BANDS[1:]):
         m = c & (a >= lo) & (a < hi)
         out["by_depth"].append({"depth": [lo, hi], "n": int(m.sum()), "pod": float(s.decision[m].mean()),
@@ -80,6 +89,8 @@ def main():
     print("depth band      n    POD   depth MAE")
     for r in b["by_depth"]:
         print(f"{r['depth'][0]:.2f}–{r['depth'][1]:.2f} {r['n']:6d}  {r['pod']:.3f}  {r['depth_mae_pct']:6.2f}")
+    print("POD at a threshold giving 1% false alarms on the test's healthy engines, by a/h band:")
+    print("  " + "  ".join(f"{r['depth'][0]:.2f}–{r['depth'][1]:.2f}: {r['pod']:.2f} ({r['n']})" for r in b["pod_at_test_1pct"]))
     print("web (a/h ≥ 0.2)   n    POD   depth MAE  bias   location")
     for r in b["by_web"]:
         print(f"  {r['element']:2d}          {r['n_ge_20pct']:5d}  {r['pod_ge_20pct']:.3f}  {r['depth_mae_pct_ge_20pct']:6.2f} "
