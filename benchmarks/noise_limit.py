@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import norm
 
-from simulate.fast import run_fast
+from simulate.generate import noise_variance_per_line, sample_lines
 from simulate.protocol import band_lines, draw_sample, load_config, sample_case
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,16 +31,9 @@ BANDS = (0.02, 0.05, 0.08, 0.10, 0.15)
 def twin_detectability(config, draw) -> float:
     """d′ of one cracked sample against its own healthy twin, at the sample's SNR."""
     n_band = band_lines(config.half_orders, config.max_hz, draw.rpm, config.min_half_orders)
-    case = sample_case(config, draw)
-    r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, config.fast_settings)
-    d2 = 0.0
-    for channel in config.channels:
-        cracked = r.half_orders[channel][1: n_band + 1]
-        twin = r.closed_half_orders[channel][1: n_band + 1]
-        # add_noise's variance per line and component: the twin's line power / 10^(SNR/10) / lines
-        per_line = 0.5 * np.sum(twin**2) / 10.0 ** (draw.snr_db / 10.0) / n_band
-        d2 += float(np.sum((cracked - twin) ** 2) / per_line)
-    return math.sqrt(d2)
+    _, cracked, twin = sample_lines(config, sample_case(config, draw), n_band)
+    per_line = noise_variance_per_line(twin, draw.snr_db)  # (channels,), as the generator adds it
+    return math.sqrt(float(np.sum((cracked - twin) ** 2 / per_line[:, None])))
 
 
 def main():

@@ -449,10 +449,15 @@ def _float(text: str) -> float:
 # ----------------------------------------------------------------------------- validate-crack
 
 
+# The single-cylinder solid's grading at its re-entrant shaft–web edges: 4× finer there meets the
+# 0.5% convergence target (README, "The crack element against 3D solids").
+DEFAULT_EDGE_REFINEMENT = 4.0
+
+
 def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_factor: float = 1.0,
                        workdir: str | Path = "runs/validate-crack", crack_model: str = "default",
                        progress: bool = False, width_mm: float = 70.0, thickness_mm: float = 41.0,
-                       length_mm: float = 400.0, edge_refinement: float = 4.0) -> dict:
+                       length_mm: float = 400.0, edge_refinement: float = DEFAULT_EDGE_REFINEMENT) -> dict:
     """Beam crack element against gmsh + CalculiX solids, depth by depth (``--json`` object)."""
     from .crack import CRACK_MODELS
     from .solid import SolidMesh, require_tools, solid_bar_modes
@@ -790,7 +795,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--length-mm", type=_float, default=400.0, help="bar length")
     p.add_argument("--mesh-factor", type=_float, default=1.0,
                    help="divide every solid mesh size by this (convergence checks)")
-    p.add_argument("--edge-refinement", type=_float, default=4.0, metavar="RATIO",
+    p.add_argument("--edge-refinement", type=_float, default=DEFAULT_EDGE_REFINEMENT, metavar="RATIO",
                    help="single-cylinder: mesh RATIO× finer at the re-entrant shaft–web edges "
                         "(stress singularities that slow the solid's convergence; 1 = off, as "
                         "before 2026-12-17; bars have no such edges)")

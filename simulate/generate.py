@@ -38,6 +38,24 @@ _JOURNAL_ID = "config.sha256"
 # ----------------------------------------------------------------------------- one sample
 
 
+def noise_variance_per_line(healthy_lines: np.ndarray, snr_db: float) -> np.ndarray:
+    """Per channel, the variance of each real component of the complex noise on every line: the
+    healthy twin's line power Σ A_h²/2 over 10^(SNR/10), shared by the K lines (:func:`add_noise`)."""
+    power = 0.5 * np.sum(healthy_lines.astype(np.float64) ** 2, axis=1)  # (channels,)
+    return power / 10.0 ** (snr_db / 10.0) / healthy_lines.shape[1]
+
+
+def sample_lines(config: DatasetConfig, case, n_band: int):
+    """One sample's fast simulation (``case`` = :func:`sample_case`) and its lines k = 1..n_band:
+    (result, lines, healthy-twin lines), the lines as (channels, n_band)."""
+    from .fast import run_fast
+
+    r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, config.fast_settings)
+    lines = np.array([r.half_orders[c][1: n_band + 1] for c in config.channels])
+    healthy = np.array([r.closed_half_orders[c][1: n_band + 1] for c in config.channels])
+    return r, lines, healthy
+
+
 def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Measurement noise on half-order amplitudes, set by the healthy twin — never by the run itself.
@@ -52,15 +70,14 @@ def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
     z = rng.standard_normal((2, n_ch, n_k))  # drawn whatever the SNR: streams stay aligned
     if not math.isfinite(snr_db):
         return lines, np.zeros(n_ch)
-    power = 0.5 * np.sum(healthy_lines.astype(np.float64) ** 2, axis=1)  # (channels,)
-    per_line = power / 10.0 ** (snr_db / 10.0) / n_k
+    per_line = noise_variance_per_line(healthy_lines, snr_db)
     noise = np.sqrt(per_line)[:, None] * (z[0] + 1j * z[1])
     return np.abs(lines + noise), np.sqrt(2.0 * per_line)
 
 
 def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool = False) -> dict:
     """One sample: its simulation, noisy spectra, labels and params (keys = dataset paths)."""
-    from .fast import band_limited_cycle, run_fast
+    from .fast import band_limited_cycle
 
     n_ch, n_k = len(config.channels), config.half_orders
     n_band = band_lines(n_k, config.max_hz, draw.rpm, config.min_half_orders)  # lines above a band fixed in Hz stay NaN
@@ -73,10 +90,8 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     cycles = switches = 0
     healthy = None
     try:
-        r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, config.fast_settings)
+        r, lines, healthy = sample_lines(config, case, n_band)
         cycles, switches = int(r.cycles_simulated), int(r.switch_times_s.size)
-        lines = np.array([r.half_orders[c][1: n_band + 1] for c in config.channels])
-        healthy = np.array([r.closed_half_orders[c][1: n_band + 1] for c in config.channels])
         if not r.steady:
             status, reason = FAILED, (f"steady-state check failed after {cycles} cycles "
                                       f"(tolerance {config.steady_tolerance:g})")
