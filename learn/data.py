@@ -3,7 +3,9 @@
 Every sample of a ``crankcrack generate`` file is one simulation, so every split here is a split
 of simulations. Inputs are in the order domain — log half-order amplitudes, so a crack's lines sit
 in fixed bins at any speed — plus the *reported* rpm (resonances stay fixed in Hz, so the model
-needs the speed). Normalisation statistics come from the training split only.
+needs the speed), and optionally the same lines relative to the protocol's nominal healthy engine
+at the sample's speed and fitted load (a ``crankcrack healthy-table`` file:
+simulate/healthy_table.py). Normalisation statistics come from the training split only.
 
 :class:`SpectraDataset` reads lazily: the HDF5 file is opened in each DataLoader worker process on
 first use (an h5py handle must not cross a fork) and whole HDF5 chunks are cached, since a chunk
@@ -91,32 +93,48 @@ def log_spectra(spectra: np.ndarray) -> np.ndarray:
 IN_BAND = 40  # the paper's excited band: its mean log level measures the load, not the crack
 
 
-def model_inputs(spectra: np.ndarray, relative: bool = True) -> np.ndarray:
+def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=None) -> np.ndarray:
     """Model inputs from amplitudes (n, c, K): the log spectra and, with ``relative``, the same
-    lines relative to each sample-channel's mean log level over k ≤ 40 (2c rows) — load and
-    sensor gain cancel there, so the network need not learn the scaling."""
+    lines relative to each sample-channel's mean log level over k ≤ 40 — load and sensor gain
+    cancel there, so the network need not learn the scaling. With a ``table``
+    (simulate.healthy_table.HealthyTable) and the reported ``rpm`` of each sample, also the lines
+    relative to the nominal healthy engine at that speed and at the load fitted to the sample's
+    in-band lines: what is left is the engine's own deviation and the crack (README, "A physics
+    baseline as input")."""
     x = log_spectra(spectra)
-    if not relative:
-        return x
-    return np.concatenate([x, x - x[..., :IN_BAND].mean(axis=-1, keepdims=True)], axis=-2)
+    rows = [x]
+    if relative:
+        rows.append(x - x[..., :IN_BAND].mean(axis=-1, keepdims=True))
+    if table is not None:
+        healthy, _ = table.lines(np.asarray(rpm, float), log_x=x)
+        rows.append(x - healthy)
+    return rows[0] if len(rows) == 1 else np.concatenate(rows, axis=-2)
 
 
-def read_features(path, rows: np.ndarray, relative: bool = False) -> np.ndarray:
-    """Inputs (n, channels [× 2 with ``relative``], K) of the given file rows (see
-    :func:`model_inputs`), read in sorted order, chunk by chunk."""
+def input_rows(channels: int, relative: bool, table=None) -> int:
+    """Rows of :func:`model_inputs` for ``channels`` channels."""
+    return channels * (1 + int(relative) + int(table is not None))
+
+
+def read_features(path, rows: np.ndarray, relative: bool = False, table=None) -> np.ndarray:
+    """Inputs (n, rows, K) of the given file rows (see :func:`model_inputs`; a ``table`` reads
+    each sample's reported rpm too), read in sorted order, chunk by chunk."""
     rows = np.asarray(rows)
     order = np.argsort(rows)
     with open_dataset(path) as f:
         data = f["spectra"]
         chunk = data.chunks[0]
         sorted_rows = rows[order]
-        result = np.empty((rows.size, data.shape[1] * (2 if relative else 1), data.shape[2]), np.float32)
+        rpm = read(f, "params/rpm_measured") if table is not None else None
+        result = np.empty((rows.size, input_rows(data.shape[1], relative, table), data.shape[2]), np.float32)
         start = 0
         while start < sorted_rows.size:
             block = sorted_rows[start] // chunk
             stop = np.searchsorted(sorted_rows, (block + 1) * chunk)
             values = read(f, "spectra", slice(block * chunk, min((block + 1) * chunk, data.shape[0])))
-            result[order[start:stop]] = model_inputs(values[sorted_rows[start:stop] - block * chunk], relative)
+            picked = sorted_rows[start:stop]
+            result[order[start:stop]] = model_inputs(values[picked - block * chunk], relative, table,
+                                                     None if rpm is None else rpm[picked])
             start = stop
     return result
 
@@ -188,9 +206,10 @@ def split_indices(table: Table, seed: int, fractions=(0.7, 0.15, 0.15), rpm_max_
 class SpectraDataset(torch.utils.data.Dataset):
     """Lazy (x, rpm, targets) items of some rows of a dataset file; the file is opened per process."""
 
-    def __init__(self, table: Table, positions: np.ndarray, normalizer: Normalizer, relative: bool = False):
+    def __init__(self, table: Table, positions: np.ndarray, normalizer: Normalizer, relative: bool = False,
+                 healthy_table=None):
         self.table, self.positions, self.normalizer = table, np.asarray(positions), normalizer
-        self.relative = relative
+        self.relative, self.healthy_table = relative, healthy_table
         self._file = None
         self._cache = (None, None)
 
@@ -203,8 +222,10 @@ class SpectraDataset(torch.utils.data.Dataset):
         chunk = self._file["spectra"].chunks[0]
         block = row // chunk
         if self._cache[0] != block:
-            self._cache = (block, model_inputs(read(self._file, "spectra", slice(block * chunk, (block + 1) * chunk)),
-                                               self.relative))
+            part = slice(block * chunk, (block + 1) * chunk)
+            rpm = read(self._file, "params/rpm_measured", part) if self.healthy_table is not None else None
+            self._cache = (block, model_inputs(read(self._file, "spectra", part), self.relative,
+                                               self.healthy_table, rpm))
         return self._cache[1][row - block * chunk]
 
     def __getitem__(self, i):

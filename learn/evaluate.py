@@ -32,7 +32,7 @@ from simulate.errors import InputError
 
 from .data import Normalizer, dataset_hash, read_features, read_table
 from .metrics import METRIC_KEYS, auc_subset, metric_set, pod_curve, with_intervals
-from .train import load_model, predict
+from .train import checkpoint_table, load_model, predict
 
 IN_BAND = 40
 SPEED_BINS = 6
@@ -132,8 +132,9 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
         f"baselines on {tr.size} training simulations")
     norm = Normalizer.from_state(ckpt["normalizer"])
     relative = ckpt.get("relative_levels", False)
-    x_train_all = read_features(train_path, train_table.index, relative)
-    x_test = read_features(data_path, test_table.index[test_pos], relative)
+    healthy = checkpoint_table(ckpt, model_path)  # the baselines read only the first rows: log lines
+    x_train_all = read_features(train_path, train_table.index, relative, healthy)
+    x_test = read_features(data_path, test_table.index[test_pos], relative, healthy)
     n_ch = len(test_table.channels)
     t = {"cracked": test_table.cracked[test_pos], "depth": test_table.depth[test_pos],
          "web": test_table.web[test_pos], "rpm": test_table.rpm[test_pos], "snr_db": test_table.snr_db[test_pos]}

@@ -28,6 +28,7 @@ import torch
 from torch import nn
 
 from simulate.errors import InputError
+from simulate.healthy_table import load_table
 from simulate.tomlread import Table as TomlTable, read_toml
 
 from .data import Normalizer, dataset_hash, read_features, read_table, split_indices
@@ -58,6 +59,7 @@ class TrainConfig:
     threads: int = 2  # fixed, so the same seed gives the same weights on any CPU count
     relative_levels: bool = True  # add lines relative to the in-band mean level (learn.data.model_inputs)
     train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged
+    healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -80,6 +82,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
             values["rpm_max_train"] = t.number("rpm_max_train", positive=True)
         if t.has("train_samples"):
             values["train_samples"] = t.integer("train_samples", minimum=1)
+        if t.has("healthy_table"):  # relative to the config file, as dataset configs name their files
+            values["healthy_table"] = str((Path(path).parent / t.text("healthy_table")).resolve())
         t.done()
     values.update({k: v for k, v in overrides.items() if v is not None})
     cfg = TrainConfig(**values)
@@ -149,7 +153,13 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         tr = np.sort(np.random.default_rng([cfg.seed, 1]).permutation(tr)[:cfg.train_samples])
     if tr.size == 0 or va.size == 0:
         raise InputError(f"{data}: the split leaves no training or validation samples")
-    x_all = read_features(data, table.index, cfg.relative_levels)
+    healthy = None
+    if cfg.healthy_table is not None:
+        healthy = load_table(cfg.healthy_table)
+        if healthy.channels != table.channels or healthy.log_lines.shape[3] != table.half_orders:
+            raise InputError(f"healthy table {cfg.healthy_table}: its channels/lines ({list(healthy.channels)}, "
+                             f"{healthy.log_lines.shape[3]}) differ from {data}'s ({list(table.channels)}, {table.half_orders})")
+    x_all = read_features(data, table.index, cfg.relative_levels, healthy)
     norm = Normalizer.fit(x_all[tr], table.rpm[tr])
     x, rpm = norm.apply(x_all, table.rpm)
     cracked = table.cracked.astype(np.float32)
@@ -209,6 +219,8 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "band_max_hz": table.band_max_hz, "band_min_lines": int(table.band_min_lines),
         "web_elements": list(table.web_elements), "train_config": _plain(asdict(cfg)),
         "relative_levels": cfg.relative_levels,
+        "healthy_table": None if healthy is None else {"path": str(Path(cfg.healthy_table).resolve()),
+                                                       "sha256": healthy.sha256},
         "best_epoch": best_epoch, "history": history,
     }
     torch.save(checkpoint, out_dir / "model.pt")
@@ -222,6 +234,17 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
 
 def _plain(d: dict) -> dict:
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+def checkpoint_table(ckpt: dict, model_path: str | Path = "model"):
+    """The healthy table a model was trained with (None if none), checked against its hash."""
+    ref = ckpt.get("healthy_table")
+    if not ref:
+        return None
+    table = load_table(ref["path"], what=f"--model {model_path}: its healthy table")
+    if table.sha256 != ref["sha256"]:
+        raise InputError(f"--model {model_path}: its healthy table {ref['path']} changed since training")
+    return table
 
 
 def load_model(path: str | Path) -> tuple[CrackNet, dict]:

@@ -2,7 +2,7 @@
 
 Node n carries (u_X, u_Y, u_Z, θ_X, θ_Y, θ_Z) at global index 6·(position of n) + k
 (physics.md §0.3). The dof map keeps the paper's node numbers even when nodes are dropped
-(the cracked model drops a web element's mid node), so outputs always name paper nodes.
+(the paper-form crack element drops a web element's mid node), so outputs always name paper nodes.
 """
 
 from __future__ import annotations
@@ -202,8 +202,9 @@ def assemble(mesh: Mesh, supports: str = "bearings", crack: Crack | None = None,
 
     ``supports="bearings"`` adds the main-bearing springs on u_Y, u_Z (physics.md §4.3);
     ``"free"`` leaves the crankshaft unsupported (the paper's Table 3 case, D23). With a
-    ``crack``, its 3-node web element becomes the 2-node crack element (mid node dropped from
-    the dof map, §4.1) and both crack states are assembled. ``site`` replaces the crack's
+    ``crack``, both crack states are assembled: the closed state is the uncracked model (crack
+    option ``closed_element="intact"``) or has the web's 3-node element replaced by the paper's
+    2-node crack element (``"paper"``, D11: mid node dropped from the dof map, §4.1). ``site`` replaces the crack's
     located site (the solid check moves the crack to where its solid can hold it).
     """
     if supports not in SUPPORTS:
@@ -212,15 +213,17 @@ def assemble(mesh: Mesh, supports: str = "bearings", crack: Crack | None = None,
     if site is None and crack is not None:
         site = locate_crack(mesh, crack)
     crack = site.crack if site is not None else None
+    # D11's 2-node element replaces the web element; "intact" keeps it and adds the crack's change.
+    paper_element = site is not None and crack.options.closed_element == "paper"
     nodes = np.arange(1, mesh.n_nodes + 1)
-    if site is not None:
+    if paper_element:
         nodes = nodes[nodes != site.element.nodes[1]]
     dofs = DofMap(nodes)
     n = dofs.n_dof
     k_trip, m_trip, c_trip, lump_trip = _Triplets(), _Triplets(), _Triplets(), _Triplets()
 
     for element in mesh.elements:
-        if site is not None and element is site.element:
+        if paper_element and element is site.element:
             continue
         k_e, m_e = element_matrices(mesh, element)
         idx = dofs.indices(element.nodes)
@@ -231,8 +234,12 @@ def assemble(mesh: Mesh, supports: str = "bearings", crack: Crack | None = None,
         idx = dofs.indices((site.element.nodes[0], site.element.nodes[2]))
         k_closed, m_e = crack_element_matrices(mesh, site, 0.0)
         k_open, _ = crack_element_matrices(mesh, site, crack.depth_ratio)
-        k_trip.add_block(idx, k_closed)
-        m_trip.add_block(idx, m_e)
+        if paper_element:
+            k_trip.add_block(idx, k_closed)
+            m_trip.add_block(idx, m_e)
+        # The open state adds K_ec(a) − K_ec(0) (Eq. 10): on the intact element this is statically
+        # the cracked element itself, since K_ec(0) is the exact Timoshenko element the 3-node
+        # element condenses to (D10; tests/simulate/test_assembly.py).
         open_block = (idx, k_open - k_closed)
 
     for lump in crank.lumped_masses:

@@ -22,6 +22,9 @@ CRACK_MODEL_NAMES = ("default", "linearized", "paper")
 CRACK_MODEL_HELP = ("crack flexibility: 'default' = exact torsion/shear tractions on the crack (issue 4, "
                     "closest to the solid FE), 'linearized' = physics.md §3.3 mouth tractions, "
                     "'paper' = §3.3 with the paper-literal options D6, D7, D10")
+CLOSED_ELEMENT_HELP = ("how the cracked web enters the mesh: 'paper' = the paper's 2-node element (D11: EB mass, "
+                       "no rotary inertia, mid node dropped), 'intact' = the web's own 3-node element plus the "
+                       "crack's stiffness change, so a closed crack is exactly the uncracked crankshaft")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -50,10 +53,10 @@ def _positive_int(text: str) -> int:
 # ----------------------------------------------------------------------------- modes
 
 
-def parse_crack(text: str, crack_model: str = "default"):
+def parse_crack(text: str, crack_model: str = "default", closed_element: str | None = None):
     """``ELEMENT:DEPTH`` (e.g. ``16:0.2``) → Crack; one-line InputError naming --crack."""
     from .assembly import Crack
-    from .crack import CRACK_MODELS
+    from .crack import crack_model_options
 
     element, sep, depth = text.partition(":")
     try:
@@ -64,7 +67,7 @@ def parse_crack(text: str, crack_model: str = "default"):
         raise InputError(f"--crack {text!r}: expected ELEMENT:DEPTH_RATIO, e.g. 16:0.2") from None
     if not np.isfinite(ratio):
         raise InputError(f"--crack {text!r}: depth ratio must be a finite number")
-    return Crack(number, ratio, CRACK_MODELS[crack_model])
+    return Crack(number, ratio, crack_model_options(crack_model, closed_element))
 
 
 def _supports_for(crank, supports: str | None, path) -> str:
@@ -189,7 +192,7 @@ def _print_modes(out: dict) -> None:
 
 
 def _cmd_modes(args) -> int:
-    crack = parse_crack(args.crack, args.crack_model) if args.crack else None
+    crack = parse_crack(args.crack, args.crack_model, args.closed_element) if args.crack else None
     out = run_modes(args.crankshaft, args.supports, args.count, args.refine, args.compare_paper, crack)
     if args.json:
         print(json.dumps(out))
@@ -221,10 +224,11 @@ def parse_depths(text: str) -> list[float]:
 
 
 def run_crack_sweep(crankshaft: str | Path, element: int, depths: list[float], count: int = 4,
-                    supports: str | None = None, crack_model: str = "default") -> dict:
+                    supports: str | None = None, crack_model: str = "default",
+                    closed_element: str | None = None) -> dict:
     """First ``count`` natural frequencies against crack depth, crack held open (paper Fig. 6)."""
     from .assembly import Crack, locate_crack
-    from .crack import CRACK_MODELS
+    from .crack import crack_model_options
     from .crankshaft import load_crankshaft
     from .mesh import build_mesh
     from .modal import modal_analysis
@@ -232,7 +236,7 @@ def run_crack_sweep(crankshaft: str | Path, element: int, depths: list[float], c
     crank = load_crankshaft(crankshaft)
     supports = _supports_for(crank, supports, crankshaft)
     mesh = build_mesh(crank)
-    options = CRACK_MODELS[crack_model]
+    options = crack_model_options(crack_model, closed_element)
     for depth in depths:  # validate every depth before the first solve
         locate_crack(mesh, Crack(element, depth, options))
     rows = []
@@ -267,7 +271,7 @@ def _plot_sweep(out: dict, path: str) -> None:
 
 def _cmd_crack_sweep(args) -> int:
     out = run_crack_sweep(args.crankshaft, args.crack_element, parse_depths(args.depths),
-                          args.count, args.supports, args.crack_model)
+                          args.count, args.supports, args.crack_model, args.closed_element)
     if args.plot:
         _plot_sweep(out, args.plot)
     if args.json:
@@ -393,7 +397,7 @@ def _plot_spectra(result, path: str, title: str) -> None:
 
 
 def _cmd_simulate(args) -> int:
-    crack = parse_crack(args.crack, args.crack_model) if args.crack else None
+    crack = parse_crack(args.crack, args.crack_model, args.closed_element) if args.crack else None
     harmonics = None if args.harmonics == "all" else int(args.harmonics)
     result, crank, eng = run_simulate(args.crankshaft, args.rpm, crack, harmonics, args.cycles,
                                       args.engine, args.time_step, args.discard,
@@ -630,13 +634,37 @@ def _cmd_generate(args) -> int:
     return 0
 
 
+def _cmd_healthy_table(args) -> int:
+    import time
+
+    from .healthy_table import build_healthy_table, save_table
+    from .protocol import load_config
+
+    config = load_config(args.config)
+    started = time.perf_counter()
+    table = build_healthy_table(config, args.rpm_step, args.pressure_step, args.workers, progress=not args.quiet)
+    save_table(table, args.out)
+    summary = {"out": str(args.out), "speeds": int(table.rpm.size), "pressures": int(table.pressure_mpa.size),
+               "rpm": [float(table.rpm[0]), float(table.rpm[-1])],
+               "pressure_mpa": [float(table.pressure_mpa[0]), float(table.pressure_mpa[-1])],
+               "seconds": time.perf_counter() - started, "sha256": table.sha256}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{args.out}: nominal healthy lines at {summary['speeds']} speeds ({summary['rpm'][0]:.0f}–"
+              f"{summary['rpm'][1]:.0f} rpm) × {summary['pressures']} peak pressures ({summary['pressure_mpa'][0]:g}–"
+              f"{summary['pressure_mpa'][1]:g} MPa); {summary['seconds']:.0f} s")
+    return 0
+
+
 # ----------------------------------------------------------------------------- learn: train, evaluate, diagnose
 
 
 def _cmd_train(args) -> int:
     from learn.train import load_train_config, train
 
-    cfg = load_train_config(args.config, epochs=args.epochs, seed=args.seed)
+    cfg = load_train_config(args.config, epochs=args.epochs, seed=args.seed,
+                            healthy_table=str(Path(args.healthy_table).resolve()) if args.healthy_table else None)
     summary = train(args.data, args.out, cfg, progress=not args.quiet)
     if args.json:
         print(json.dumps(summary))
@@ -738,6 +766,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="hold a crack open in a web element, e.g. 16:0.2 (depth ratio a/h)")
     p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
                    help=CRACK_MODEL_HELP)
+    p.add_argument("--closed-element", choices=("paper", "intact"), default=None,
+                   help=CLOSED_ELEMENT_HELP + " (default: the crack model's, 'paper')")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_cmd_modes)
 
@@ -753,6 +783,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="default: bearings when the file defines any, else free")
     p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
                    help=CRACK_MODEL_HELP)
+    p.add_argument("--closed-element", choices=("paper", "intact"), default=None,
+                   help=CLOSED_ELEMENT_HELP + " (default: the crack model's, 'paper')")
     p.add_argument("--plot", metavar="FILE.png", help="plot frequencies against depth")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(handler=_cmd_crack_sweep)
@@ -766,6 +798,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--crack", metavar="ELEMENT:DEPTH", help="breathing crack, e.g. 16:0.2")
     p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
                    help=CRACK_MODEL_HELP)
+    p.add_argument("--closed-element", choices=("paper", "intact"), default=None,
+                   help=CLOSED_ELEMENT_HELP + " (default: the crack model's, 'paper')")
     p.add_argument("--harmonics", type=_harmonics, default="40",
                    help="half-orders of the load series (the paper keeps 40), or 'all' up to the band")
     p.add_argument("--peak-pressure", type=_float, metavar="MPA",
@@ -826,6 +860,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_generate)
 
+    p = sub.add_parser("healthy-table", help="the protocol's nominal healthy lines over speed and load (a model input)",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("config", metavar="CONFIG.toml", help="dataset protocol whose nominal engine is tabulated")
+    p.add_argument("--out", required=True, metavar="FILE.npz", help="the table (written atomically)")
+    p.add_argument("--rpm-step", type=_float, default=0.005, help="relative speed step of the geometric grid")
+    p.add_argument("--pressure-step", type=_float, default=0.25, metavar="MPA", help="peak-pressure step")
+    p.add_argument("--workers", type=_positive_int, default=1, help="local worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(handler=_cmd_healthy_table)
+
     p = sub.add_parser("train", help="train the crack classifier on a dataset file",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--data", required=True, metavar="FILE.h5", help="a complete `crankcrack generate` file")
@@ -833,6 +878,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", metavar="TOML", help="training settings (learn/train.py: TrainConfig)")
     p.add_argument("--epochs", type=_positive_int, help="override the config's epochs")
     p.add_argument("--seed", type=int, help="override the config's seed (split, initialisation, batches)")
+    p.add_argument("--healthy-table", metavar="FILE.npz",
+                   help="`crankcrack healthy-table` of the data's protocol: also feed the lines relative to it")
     p.add_argument("--quiet", action="store_true", help="no per-epoch progress on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_train)

@@ -13,7 +13,7 @@ direction (depth). Generalized loads are ordered Q = (F_x, F_y, F_z, M_x, M_y, M
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -44,6 +44,12 @@ class CrackModelOptions:
                   weight-function SIFs; F_x, M_y, M_z unchanged — see crack_flexibility_exact; the
                   default since the solid check, issue 4) or "linearized" (§3.3 as physics.md
                   states it: beam stresses at the mouth, uniform over the crack depth)
+    closed_element  "paper" (D11: the web element becomes the paper's 2-node element with its EB
+                  mass, no rotary inertia, mid node dropped — a depth-0 crack then moves the
+                  spectrum as much as a 5% crack does, README) or "intact" (the cracked web keeps
+                  its 3-node Timoshenko element, mass and mid node included, and the crack adds
+                  K_ec(a) − K_ec(0) on its end nodes: statically the same cracked element, and a
+                  closed or depth-0 crack is exactly the uncracked crankshaft)
     """
 
     plane: str = "strain"
@@ -53,11 +59,12 @@ class CrackModelOptions:
     angle_deg: float = 45.0
     indicator: str = "rotation"
     tractions: str = "exact"
+    closed_element: str = "paper"
 
     def __post_init__(self):
         choices = {"plane": ("strain", "stress"), "mode3": ("exact", "paper"),
                    "shear_mode_i": ("F1", "FII"), "indicator": ("rotation", "stress"),
-                   "tractions": ("linearized", "exact")}
+                   "tractions": ("linearized", "exact"), "closed_element": ("intact", "paper")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"crack option {name} = {getattr(self, name)!r}: must be one of {allowed}")
@@ -75,6 +82,14 @@ PAPER_LITERAL = CrackModelOptions(plane="strain", mode3="paper", shear_mode_i="F
 # physics.md §3 with its defaults D6, D7, D10 and §3.3's mouth tractions (the default before issue 4).
 LINEARIZED = CrackModelOptions(tractions="linearized")
 CRACK_MODELS = {"default": CrackModelOptions(), "linearized": LINEARIZED, "paper": PAPER_LITERAL}
+
+
+def crack_model_options(name: str, closed_element: str | None = None) -> CrackModelOptions:
+    """CRACK_MODELS[name], its closed_element replaced where one is given ("paper" | "intact")."""
+    options = CRACK_MODELS[name]
+    if closed_element is not None and closed_element != options.closed_element:
+        options = replace(options, closed_element=closed_element)
+    return options
 
 
 def max_depth_ratio(angle_deg: float = 45.0) -> float:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .assembly import Crack, locate_crack
 from .batch import Case
-from .crack import CRACK_MODELS, max_depth_ratio
+from .crack import CRACK_MODELS, crack_model_options, max_depth_ratio
 from .crankshaft import Crankshaft, load_crankshaft
 from .damping import DampingSpec
 from .engine import Engine, closed_cycle_pressure, load_engine
@@ -51,6 +51,7 @@ class DatasetConfig:
     crankshaft: Crankshaft
     engine: Engine
     crack_model: str
+    closed_element: str  # crack option closed_element: "paper" (D11) or "intact" (simulate/crack.py)
     web_set: str
     webs: tuple[int, ...]  # crack element numbers; web index = position in this tuple
     healthy_fraction: float
@@ -153,6 +154,7 @@ def load_config(path: str | Path) -> DatasetConfig:
 
     crack = top.table("crack")
     crack_model = crack.text("model", "default", choices=tuple(CRACK_MODELS))
+    closed_element = crack.text("closed_element", "paper", choices=("paper", "intact"))
     web_value = crack.raw("webs", "pin_side", "'pin_side', 'journal_side', 'all' or a list of elements")
     if isinstance(web_value, str):
         if web_value not in WEB_SETS:
@@ -253,7 +255,7 @@ def load_config(path: str | Path) -> DatasetConfig:
     return DatasetConfig(
         source=where, text=text, seed=seed, samples=samples, crankshaft_file=str(crank_file),
         engine_file=str(engine_file), crankshaft=crankshaft, engine=engine, crack_model=crack_model,
-        web_set=web_set, webs=webs, healthy_fraction=healthy, depth_range=depth, rpm_range=rpm,
+        closed_element=closed_element, web_set=web_set, webs=webs, healthy_fraction=healthy, depth_range=depth, rpm_range=rpm,
         rpm_jitter=rpm_jitter, peak_pressure_range_pa=peak, harmonics=harmonics,
         pressure_scatter=pressure_scatter, angle_scatter_deg=angle_scatter, weak_probability=weak_p,
         weak_factor_range=weak, misfire_probability=misfire_p, bearing_stiffness_tolerance=bearing_tol,
@@ -367,5 +369,5 @@ def sample_case(config: DatasetConfig, draw: SampleDraw) -> Case:
                           ratio_upper=BASE_DAMPING.ratio_upper * draw.damping_factor,
                           upper_hz=BASE_DAMPING.upper_hz, dashpots=BASE_DAMPING.dashpots)
     settings = SolverSettings(hysteresis_relative=config.hysteresis_relative, damping=damping)
-    crack = Crack(draw.element, draw.depth_ratio, CRACK_MODELS[config.crack_model])
+    crack = Crack(draw.element, draw.depth_ratio, crack_model_options(config.crack_model, config.closed_element))
     return Case(crank, config.engine, point, crack, settings)

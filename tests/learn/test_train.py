@@ -219,3 +219,72 @@ def test_bottleneck_shrinks_the_dense_input_and_older_configs_load_without_it():
     x = torch.randn(3, 12, 240)
     blind.eval()  # no dropout
     assert torch.equal(blind(x, torch.zeros(3))["presence"], blind(x, torch.full((3,), 5.0))["presence"])
+
+
+def f_channels(path):
+    with h5py.File(path, "r") as f:
+        return list(f["axes/channel"][:])
+
+
+@pytest.fixture(scope="module")
+def healthy_table(learnable, tmp_path_factory):
+    """A coarse healthy table of the learnable set's protocol (22 nominal runs)."""
+    import tomllib
+
+    from simulate.dataset import open_dataset
+    from simulate.healthy_table import build_healthy_table, save_table
+    from simulate.protocol import load_config
+
+    from .conftest import learnable_config
+
+    tmp = tmp_path_factory.mktemp("healthy")
+    config = load_config(learnable_config(tmp))
+    with open_dataset(learnable) as f:  # the fixture's file was made from the same protocol
+        assert tomllib.loads(str(f.attrs["config_toml"])) == tomllib.loads(config.text)
+    path = tmp / "healthy.npz"
+    save_table(build_healthy_table(config, rpm_step=0.1, pressure_step_mpa=3.0, progress=False), path)
+    return path
+
+
+def test_healthy_table_rows_are_the_lines_against_the_nominal_engine(learnable, healthy_table, tmp_path, capsys):
+    from learn.data import model_inputs
+    from learn.train import checkpoint_table
+    from simulate.dataset import open_dataset, read
+    from simulate.healthy_table import load_table
+
+    table = load_table(healthy_table)
+    t = read_table(learnable)
+    x = read_features(learnable, t.index, True, table)
+    plain = read_features(learnable, t.index, True)
+    n = len(t.channels)
+    assert x.shape[1] == 3 * n and np.array_equal(x[:, :2 * n], plain)
+    with open_dataset(learnable) as f:
+        spectra, rpm = read(f, "spectra")[t.index[:5]], read(f, "params/rpm_measured")[t.index[:5]]
+    healthy, _ = table.lines(rpm, log_x=plain[:5, :n])
+    assert np.allclose(x[:5, 2 * n:], plain[:5, :n] - healthy, equal_nan=True)
+    assert np.allclose(model_inputs(spectra, True, table, rpm), x[:5], equal_nan=True)
+    # Train with it: the checkpoint names the table and its hash; evaluate-side readers find it.
+    run = tmp_path / "run"
+    assert main(["train", "--data", str(learnable), "--out", str(run), "--epochs", "2", "--quiet",
+                 "--healthy-table", str(healthy_table)]) == 0
+    capsys.readouterr()
+    ckpt = torch.load(run / "model.pt", weights_only=True)
+    assert ckpt["healthy_table"]["sha256"] == table.sha256
+    assert checkpoint_table(ckpt).sha256 == table.sha256
+    with h5py.File(learnable, "r") as f:  # diagnose reads the table through the checkpoint too
+        sig, rpm0 = f["signals"][0].astype(float), float(f["params/rpm"][0])
+    channels = [c.decode() if isinstance(c, bytes) else str(c) for c in f_channels(learnable)]
+    np.savez(tmp_path / "rec.npz", sample_rate_hz=sig.shape[1] * rpm0 / 120.0,
+             **{c: np.tile(sig[i], 3) for i, c in enumerate(channels)})
+    assert main(["diagnose", "--model", str(run / "model.pt"), "--signal", str(tmp_path / "rec.npz"),
+                 "--rpm", str(rpm0), "--json"]) == 0
+    assert 0 <= json.loads(capsys.readouterr().out)["presence_probability"] <= 1
+    # A table replaced after training is refused in one line.
+    from simulate.healthy_table import HealthyTable, save_table
+
+    other = tmp_path / "other.npz"
+    save_table(HealthyTable(table.rpm, table.pressure_mpa, table.log_lines + 1.0, table.channels,
+                            table.protocol_sha256), other)
+    ckpt["healthy_table"]["path"] = str(other)
+    with pytest.raises(InputError, match="changed since training"):
+        checkpoint_table(ckpt, "m.pt")

@@ -136,3 +136,21 @@ def test_modes_with_open_crack(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["n_dof"] == 456 and out["n_nodes"] == 76
     assert out["modes"][0]["frequency_hz"] == pytest.approx(196.4, abs=0.06)
+
+
+def test_modes_closed_element_intact_keeps_the_mid_node_and_closed_is_uncracked(capsys):
+    def modes(*extra):
+        assert main(["modes", "--crankshaft", PAPER, "--supports", "free", "--json", "--count", "6", *extra]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    base = modes()
+    closed = modes("--crack", "16:0.0", "--closed-element", "intact")
+    opened = modes("--crack", "16:0.4", "--closed-element", "intact")
+    assert closed["n_dof"] == base["n_dof"] == 462  # the web keeps its 3-node element
+    # A depth-0 crack is the uncracked crankshaft: the same frequencies to solver precision.
+    for a, b in zip(closed["modes"], base["modes"]):
+        assert a["frequency_hz"] == pytest.approx(b["frequency_hz"], rel=1e-9)
+    # Held open at 0.4, statically the paper's element: the first (bending) mode falls as the
+    # paper form's does (196.4 Hz above) to within the two forms' mass difference.
+    assert opened["modes"][0]["frequency_hz"] == pytest.approx(196.4, rel=5e-3)
+    assert opened["modes"][0]["frequency_hz"] < base["modes"][0]["frequency_hz"]

@@ -136,3 +136,66 @@ def test_stress_and_rotation_indicators_agree_in_pure_bending(mesh, element):
     u[model.dofs.index(last, RX): model.dofs.index(last, RX) + 3] = dtheta * e2
     u[model.dofs.index(last, 0): model.dofs.index(last, 0) + 3] = -0.5 * dtheta * site.element.length_m * e3
     assert np.sign(g @ u) == np.sign(rot @ u) != 0
+
+
+# The crack option closed_element = "intact": the web keeps its 3-node Timoshenko element and the
+# crack adds K_ec(a) − K_ec(0) on the end nodes (simulate/crack.py, simulate/assembly.py).
+INTACT = CrackModelOptions(closed_element="intact")
+
+
+def test_timoshenko3_web_element_condenses_to_the_exact_two_node_element():
+    # D10: K_ec(0), from the closed-form Timoshenko flexibility C0, is the exact uniform
+    # Timoshenko beam; the 3-node element's static condensation onto its end nodes is that too
+    # (a uniform beam's end stiffness is exact for any element that holds cubic fields).
+    from simulate.crack import cracked_element_stiffness
+    from simulate.crankshaft import Material
+    from simulate.elements import timoshenko3_stiffness
+    from simulate.sections import rectangle_section
+
+    mat = Material()
+    for length in (0.02, 0.045, 0.1):
+        props = rectangle_section(0.070, 0.041, mat.poisson_ratio)
+        k3 = timoshenko3_stiffness(length, props, mat.youngs_modulus_pa, mat.shear_modulus_pa)
+        ends, mid = np.r_[0:6, 12:18], np.arange(6, 12)
+        condensed = k3[np.ix_(ends, ends)] - k3[np.ix_(ends, mid)] @ np.linalg.solve(k3[np.ix_(mid, mid)],
+                                                                                    k3[np.ix_(mid, ends)])
+        k2 = cracked_element_stiffness(length, 0.070, 0.041, 0.0, mat, "i", -1, 1, CrackModelOptions())
+        assert np.max(np.abs(condensed - k2)) < 1e-12 * np.max(np.abs(k2))
+
+
+@pytest.mark.parametrize("element", [5, 16, 25, 34])
+def test_intact_closed_state_is_exactly_the_uncracked_crankshaft(mesh, element):
+    base = assemble(mesh, "bearings")
+    model = assemble(mesh, "bearings", Crack(element, 0.3, INTACT))
+    assert np.array_equal(model.dofs.nodes, base.dofs.nodes)  # the mid node stays
+    assert abs(model.stiffness - base.stiffness).max() == 0.0
+    assert abs(model.mass - base.mass).max() == 0.0
+    diff = (model.stiffness_open - model.stiffness).tocoo()
+    touched = sorted({int(model.dofs.nodes[i // 6]) for i, v in zip(diff.row, diff.data) if v != 0})
+    first, _, last = mesh.element(element).nodes
+    assert touched == [first, last]  # the crack acts on the end nodes only
+
+
+@pytest.mark.parametrize("depth", [0.1, 0.4])
+def test_intact_open_state_is_statically_the_paper_cracked_element(mesh, depth):
+    # Exact condensation (above) makes intact + [K_ec(a) − K_ec(0)] and the paper's K_ec(a) the
+    # same static stiffness: any load gives the same displacements at every node both models keep.
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    paper = assemble(mesh, "bearings", Crack(16, depth))
+    intact = assemble(mesh, "bearings", Crack(16, depth, INTACT))
+    loads = dict(zip((29, 30, 31, 24), np.random.default_rng(7).standard_normal((4, 6)) * 1e4))
+    u = {}
+    for name, model in (("paper", paper), ("intact", intact)):
+        f = np.zeros(model.n_dof)
+        for node, values in loads.items():
+            f[[model.dofs.index(node, c) for c in range(6)]] = values
+        # Bearings leave the shaft free to slide along and turn about X: hold u_X, θ_X at node 1.
+        held = [model.dofs.index(1, 0), model.dofs.index(1, RX)]
+        hold = sp.csr_matrix(([1e9, 1e7], (held, held)), shape=f.shape * 2)
+        x = spla.spsolve((model.stiffness_open + hold).tocsc(), f)
+        u[name] = np.array([x[[model.dofs.index(n, c) for c in range(6)]] for n in paper.dofs.nodes])
+    assert np.max(np.abs(u["intact"] - u["paper"])) < 1e-8 * np.max(np.abs(u["paper"]))
+    # … while the dynamics differ: the paper element's EB mass has no rotary inertia (D11).
+    assert intact.mass.diagonal().sum() != paper.mass.diagonal().sum()

@@ -78,6 +78,7 @@ def test_pin_and_journal_side_webs():
     ("depth = [0.05, 0.5]", "depth = [0.5, 0.05]", "low ≤ high"),
     ("webs = [16, 23]", "webs = [16, 17]", "crack.webs"),
     ("webs = [16, 23]", 'webs = "pin"', "crack.webs"),
+    ("webs = [16, 23]", 'webs = [16, 23]\nclosed_element = "intakt"', "crack.closed_element"),
     ("rpm = [1200.0, 2400.0]", "rpm = [-100.0, 2400.0]", "operating.rpm"),
     ("rpm = [1200.0, 2400.0]", 'rpm = [1200.0, "fast"]', "operating.rpm"),
     ('harmonics = "all"', "harmonics = 100", "must be ≤ spectra.half_orders = 80"),
@@ -152,3 +153,15 @@ def test_band_fixed_in_hz_keeps_the_lines_below_max_hz():
     # The union with a half-order band: at least min_lines, never more than the stored K.
     assert band_lines(600, 3000.0, 3000.0, 240) == 240 and band_lines(600, 3000.0, 600.0, 240) == 600
     assert band_lines(600, 3000.0, 1234.0, 240) == 291 and band_lines(200, 3000.0, 3000.0, 240) == 200
+
+
+def test_closed_element_reaches_the_crack_of_every_sample(tmp_path):
+    from simulate.protocol import draw_sample, sample_case
+
+    plain = load_config(CONFIGS / "smoke.toml")
+    intact = load_config(write(tmp_path, SMOKE.replace("webs = [16, 23]", 'webs = [16, 23]\nclosed_element = "intact"')))
+    assert plain.closed_element == "paper" and intact.closed_element == "intact"
+    for config, expected in ((plain, "paper"), (intact, "intact")):
+        case = sample_case(config, draw_sample(config, 0))
+        assert case.crack.options.closed_element == expected
+        assert case.crack.options.tractions == "exact"  # the crack model's other options are kept
