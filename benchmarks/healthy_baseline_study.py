@@ -42,12 +42,14 @@ def energy_detector(table_path, paths):
         for label, rpm, p in (("true speed, true pressure", rpm_true, pressure),
                               ("true speed, fitted pressure", rpm_true, None),
                               ("reported speed, fitted pressure", rpm_reported, None)):
-            healthy, _ = table.lines(rpm, p, log_x=x)
+            healthy, used = table.lines(rpm, p, log_x=x)
+            if p is None:
+                label += f" (|fitted − true| median {np.median(np.abs(used - pressure)):.2f} MPa)"
             T = np.nansum((amplitude - 10.0 ** healthy.astype(np.float64)) ** 2 / variance, axis=(1, 2))
             thr = np.quantile(T[~t.cracked], 0.99)
             pod = [float((T[m] > thr).mean()) for m in
                    (t.cracked & (t.depth >= lo) & (t.depth < hi) for lo, hi in zip(BANDS[:-1], BANDS[1:]))]
-            print(f"  {label:32s} {' / '.join(f'{v:.2f}' for v in pod)}   (healthy T median {np.median(T[~t.cracked]):.0f})")
+            print(f"  {label:58s} {' / '.join(f'{v:.2f}' for v in pod)}   (healthy T median {np.median(T[~t.cracked]):.0f})")
 
 
 def main():

@@ -204,8 +204,9 @@ def assemble(mesh: Mesh, supports: str = "bearings", crack: Crack | None = None,
     ``"free"`` leaves the crankshaft unsupported (the paper's Table 3 case, D23). With a
     ``crack``, both crack states are assembled: the closed state is the uncracked model (crack
     option ``closed_element="intact"``) or has the web's 3-node element replaced by the paper's
-    2-node crack element (``"paper"``, D11: mid node dropped from the dof map, §4.1). ``site`` replaces the crack's
-    located site (the solid check moves the crack to where its solid can hold it).
+    2-node crack element (``"paper"``, D11: mid node dropped from the dof map, §4.1). ``site``
+    replaces the crack's located site (the solid check moves the crack to where its solid can
+    hold it).
     """
     if supports not in SUPPORTS:
         raise ValueError(f"supports must be one of {SUPPORTS}, got {supports!r}")
@@ -239,7 +240,7 @@ def assemble(mesh: Mesh, supports: str = "bearings", crack: Crack | None = None,
             m_trip.add_block(idx, m_e)
         # The open state adds K_ec(a) − K_ec(0) (Eq. 10): on the intact element this is statically
         # the cracked element itself, since K_ec(0) is the exact Timoshenko element the 3-node
-        # element condenses to (D10; tests/simulate/test_assembly.py).
+        # element condenses to (D10; tests/simulate/test_cracked_model.py).
         open_block = (idx, k_open - k_closed)
 
     for lump in crank.lumped_masses:
