@@ -1,0 +1,137 @@
+"""Can a detector find an engine's own parameters from one record? (issue 7 study; a prototype)
+
+benchmarks/noise_limit.py --fitted shows that, linearised at the true engine, fitting the speed
+and all 28 nuisances of the union protocol leaves ~95% of a shallow crack's d′. This tries the
+step that bound assumes: a Levenberg–Marquardt fit of those 29 parameters, from the nominal
+engine at the reported speed (after a grid search over ±0.6% in speed), of the healthy model's
+lines to the record's noisy lines, in the noise metric, with a weak prior of the protocol's
+ranges. For each record it prints the fitted cost beside two costs known only in simulation: the
+record's own noise energy (against its clean lines) and its cost against the true healthy twin
+(noise + the crack's signature, d′²). A healthy fit that comes down to the noise energy has
+explained the engine; a cracked one should keep the crack's excess. Misfiring cylinders are
+outside the fitted model.
+
+    OMP_NUM_THREADS=1 python benchmarks/model_updating_study.py [--records 24] [--workers 2]   # 5 min
+
+Result (24 records, README): the fit reaches the noise floor on only 3 of 12 healthy records; the
+others stop in local minima 10–50× above it. Where it converges, healthy records end 0.3–0.4 σ
+below their noise energy and cracked ones above it, even 2.4–2.9% cracks (+2.8, +4.2 σ): the
+route works where the fit does, and the fit needs a global search first.
+"""
+
+import argparse
+from dataclasses import replace
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+
+from simulate.generate import sample_lines, simulate_sample
+from simulate.protocol import band_lines, draw_sample, load_config, sample_case
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "data" / "configs" / "realistic_union_snr30.toml"
+# Parameter order: rpm, 4 cylinder peaks (MPa), 4 peak angles (°), 5 bearings, damping, dashpot, 12 sections.
+STEP = np.array([1.0, *[0.005] * 4, *[0.1] * 4, *[1e-3] * 5, 1e-3, 1e-3, *[1e-3] * 12])
+SCALE = np.array([15.0, *[1.5] * 4, *[2.0] * 4, *[0.2] * 5, 0.3, 0.3, *[0.02] * 12])  # prior half-ranges
+
+
+def pack(d):
+    return np.array([d.rpm, *np.array(d.cylinder_peak_pressure_pa) / 1e6, *d.cylinder_peak_angle_deg,
+                     *d.bearing_stiffness_factors, d.damping_factor, d.dashpot_factor, *np.ravel(d.section_factors)])
+
+
+def unpack(d, th):
+    return replace(d, rpm=float(th[0]), cylinder_peak_pressure_pa=tuple(float(x) * 1e6 for x in th[1:5]),
+                   cylinder_peak_angle_deg=tuple(float(x) for x in th[5:9]),
+                   bearing_stiffness_factors=tuple(float(x) for x in th[9:14]),
+                   damping_factor=float(th[14]), dashpot_factor=float(th[15]),
+                   section_factors=tuple(tuple(float(x) for x in th[16 + 3 * j:19 + 3 * j]) for j in range(4)))
+
+
+def fit_record(index: int, iterations: int = 6):
+    config = load_config(CONFIG)
+    d = draw_sample(config, index)
+    n = band_lines(config.half_orders, config.max_hz, d.rpm, config.min_half_orders)
+    s = simulate_sample(config, d)
+    obs = s["spectra"][:, :n]
+    sigma = np.sqrt(s["params/noise_line_rms"] ** 2 / 2)[:, None] * np.ones_like(obs)
+    healthy_draw = replace(d, cracked=False, depth_ratio=0.0, misfire_cylinder=0)
+
+    def lines(th):  # the record's band whatever the trial speed (the band follows the speed)
+        case = sample_case(config, unpack(healthy_draw, th))
+        case = replace(case, point=replace(case.point, band_half_orders=max(case.point.band_half_orders, n + 2)))
+        return sample_lines(config, case, n)[2]
+
+    nominal = pack(d)
+    nominal[0] = d.rpm_measured
+    nominal[1:5] = 5.5
+    nominal[5:9] = config.engine.peak_pressure_angle_deg
+    nominal[9:] = 1.0
+
+    def cost(th, a):
+        r = ((obs - a) / sigma).ravel()
+        return float(r @ r + np.sum(((th - nominal) / SCALE) ** 2)), r
+
+    best = None
+    for f in np.linspace(-0.006, 0.006, 13):  # speed first: the cost is many-valleyed in it
+        th = nominal.copy()
+        th[0] = d.rpm_measured * (1 + f)
+        a = lines(th)
+        c, r = cost(th, a)
+        if best is None or c < best[0]:
+            best = (c, th, a, r)
+    c, th, a, r = best
+    lam = 1e-2
+    for _ in range(iterations):
+        jac = np.array([((lines(th + np.eye(th.size)[i] * STEP[i]) - a) / sigma).ravel() / STEP[i]
+                        for i in range(th.size)]).T * SCALE
+        g = jac.T @ r - (th - nominal) / SCALE
+        h = jac.T @ jac + np.eye(th.size)
+        while lam < 1e4:
+            step = np.linalg.solve(h + lam * np.diag(np.diag(h)), g)
+            tn = th + step * SCALE
+            an = lines(tn)
+            cn, rn = cost(tn, an)
+            if cn < c:
+                th, a, c, r, lam = tn, an, cn, rn, max(lam / 3, 1e-4)
+                break
+            lam *= 10
+    _, clean, twin = sample_lines(config, sample_case(config, d), n)
+    noise_cost = float(np.sum(((obs - clean) / sigma) ** 2))  # the record's own noise energy
+    twin_cost = float(np.sum(((obs - twin) / sigma) ** 2))  # + the crack's signature
+    return index, d.cracked, d.depth_ratio, d.misfire_cylinder, obs.size, c, noise_cost, twin_cost
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--records", type=int, default=24, help="half healthy, half cracked below 10% (first of each)")
+    p.add_argument("--workers", type=int, default=2)
+    a = p.parse_args()
+    config = load_config(CONFIG)
+    healthy, cracked = [], []
+    for i in range(config.samples):
+        d = draw_sample(config, i)
+        if not d.cracked and len(healthy) < a.records // 2:
+            healthy.append(i)
+        elif d.cracked and d.depth_ratio < 0.10 and len(cracked) < a.records // 2:
+            cracked.append(i)
+        if len(healthy) + len(cracked) >= a.records:
+            break
+    rows = []
+    with Pool(a.workers) as pool:
+        for row in pool.imap_unordered(fit_record, healthy + cracked):
+            rows.append(row)
+            print(f"  {len(rows)}/{len(healthy) + len(cracked)} records fitted", flush=True)
+    print("record  cracked  a/h    misfire  lines   fitted cost   noise energy   vs true twin   (fitted − noise)/sqrt(2N)")
+    for i, c, depth, mis, n, fc, nc, tc in rows:
+        print(f"{i:6d}  {str(c):7s}  {depth:.3f}  {mis:7d}  {n:5d}   {fc:11.0f}   {nc:12.0f}   {tc:12.0f}   {(fc - nc) / np.sqrt(2 * n):+9.1f}")
+    h = np.array([(fc - nc) / np.sqrt(2 * n) for _, c, _, mis, n, fc, nc, tc in rows if not c and not mis])
+    k = np.array([(fc - nc) / np.sqrt(2 * n) for _, c, _, mis, n, fc, nc, tc in rows if c and not mis])
+    print(f"healthy records (no misfire) whose fit reached their noise energy (excess < 3): {(h < 3).sum()} of {h.size}; "
+          f"cracked records with an excess below 50 (fit near their twin's cost): {(k < 50).sum()} of {k.size}, "
+          f"excess {', '.join(f'{v:+.1f}' for v in sorted(k[k < 50]))}")
+
+
+if __name__ == "__main__":
+    main()
