@@ -20,6 +20,7 @@ noise floor has a log residual of any size).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from dataclasses import dataclass, replace
@@ -141,11 +142,17 @@ def nominal_lines(config, rpm: float, pressure_mpa: float) -> np.ndarray:
     return out
 
 
-def _job(args):
+@functools.lru_cache(maxsize=4)
+def _worker_config(source: str):
+    """A worker reads the protocol once, not once per grid point."""
     from .protocol import load_config
 
+    return load_config(source)
+
+
+def _job(args):
     source, rpm, p = args
-    return nominal_lines(load_config(source), rpm, p)
+    return nominal_lines(_worker_config(source), rpm, p)
 
 
 def build_healthy_table(config, rpm_step: float = 0.005, pressure_step_mpa: float = 0.25, workers: int = 1,
