@@ -23,10 +23,13 @@ def write(tmp_path, text):
 @pytest.mark.parametrize("name", ["paper", "realistic", "realistic_shifted", "smoke", "demo",
                                   "realistic_snr20", "realistic_snr30", "realistic_snr40", "realistic_hz",
                                   "realistic_hz_snr30", "realistic_union", "realistic_union_snr30",
-                                  "realistic_union_no_nuisance", "realistic_union_no_nuisance_snr30"])
+                                  "realistic_union_no_nuisance", "realistic_union_no_nuisance_snr30",
+                                  "realistic_union_intact", "realistic_union_intact_snr30"])
 def test_shipped_configs_load(name):
     c = load_config(CONFIGS / f"{name}.toml")
     assert c.samples >= 1 and c.webs
+    if name == "demo":  # `make demo` simulates healthy engines as uncracked ones
+        assert c.closed_element == "intact"
     if name.startswith("realistic_hz"):  # the band fixed at 3 kHz: 600 lines at 600 rpm, 120 at 3,000
         from simulate.protocol import band_lines
 
@@ -50,6 +53,16 @@ def test_shipped_configs_load(name):
                 "half_orders", "max_hz", "min_half_orders", "channels", "snr_db_range", "hysteresis_relative",
                 "steady_tolerance")
         assert all(getattr(c, k) == getattr(union, k) for k in same), dataclasses.asdict(c).keys()
+    elif name.startswith("realistic_union_intact"):
+        # The acceptance protocol of the classifier (since 2026-12-17, run with --samples 25000 /
+        # 5000): the union protocol with healthy engines that are the uncracked engine; nothing
+        # else differs, so sample i is the union's sample i but for the element form.
+        import dataclasses
+
+        union = load_config(CONFIGS / ("realistic_union_snr30.toml" if name.endswith("snr30") else "realistic_union.toml"))
+        assert c.closed_element == "intact" and union.closed_element == "paper"
+        differ = {f.name for f in dataclasses.fields(c) if getattr(c, f.name) != getattr(union, f.name)}
+        assert differ == {"closed_element", "samples", "text", "source"}, differ
     elif name == "realistic_hz_snr30":
         assert c.snr_db_range == (30.0, 30.0) and c.seed != load_config(CONFIGS / "realistic_hz.toml").seed
     elif name.startswith("realistic_snr"):
