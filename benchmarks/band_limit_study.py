@@ -17,7 +17,7 @@ import numpy as np
 from sklearn.metrics import roc_auc_score
 
 import learn.data as data
-from learn.train import TrainConfig, checkpoint_table, load_model, load_train_config, predict, train
+from learn.train import TrainConfig, checkpoint_inputs, load_model, load_train_config, predict, train
 
 ROOT = Path(__file__).resolve().parents[1]
 _plain_apply = data.Normalizer.apply
@@ -42,7 +42,7 @@ def test_presence(model_path):
     rows = np.load(Path(model_path).parent / "split.npz")["test"]
     pos = np.searchsorted(t.index, rows)
     x, r = data.Normalizer.from_state(ckpt["normalizer"]).apply(
-        data.read_features(ckpt["dataset_path"], rows, ckpt.get("relative_levels", False), checkpoint_table(ckpt)), t.rpm[pos])
+        data.read_features(ckpt["dataset_path"], rows, **checkpoint_inputs(ckpt)), t.rpm[pos])
     return t, pos, predict(model, x, r)["presence"]
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from sklearn.metrics import roc_auc_score
 
 from learn.data import Normalizer, read_features, read_table
-from learn.train import checkpoint_table, load_model, load_train_config, predict, train
+from learn.train import checkpoint_inputs, load_model, load_train_config, predict, train
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,15 +33,15 @@ def main():
         split = np.load(Path(tmp) / "split.npz")
         table = read_table(args.data)
         norm = Normalizer.from_state(ckpt["normalizer"])
-        healthy = checkpoint_table(ckpt)
+        inputs = checkpoint_inputs(ckpt)
         pos_tr = np.searchsorted(table.index, split["train"])
         pos_te = np.searchsorted(table.index, split["test"])
-        x_te, r_te = norm.apply(read_features(args.data, split["test"], cfg.relative_levels, healthy), table.rpm[pos_te])
+        x_te, r_te = norm.apply(read_features(args.data, split["test"], **inputs), table.rpm[pos_te])
         keep = ~table.cracked[pos_te] | (table.depth[pos_te] >= 0.1)
         auc = roc_auc_score(table.cracked[pos_te][keep], predict(model, x_te, r_te)["presence"][keep])
         from sklearn.ensemble import HistGradientBoostingClassifier
 
-        x_tr, r_tr = norm.apply(read_features(args.data, split["train"], cfg.relative_levels, healthy), table.rpm[pos_tr])
+        x_tr, r_tr = norm.apply(read_features(args.data, split["train"], **inputs), table.rpm[pos_tr])
         t0 = time.perf_counter()
         HistGradientBoostingClassifier(max_iter=200, random_state=0).fit(
             np.concatenate([x_tr.reshape(len(x_tr), -1), r_tr[:, None]], 1), table.cracked[pos_tr])

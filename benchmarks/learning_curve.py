@@ -19,7 +19,7 @@ import numpy as np
 
 from learn.data import Normalizer, read_features, read_table
 from learn.metrics import auc_subset
-from learn.train import checkpoint_table, load_model, load_train_config, predict, train
+from learn.train import checkpoint_inputs, load_model, load_train_config, predict, train
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,7 +34,7 @@ def score(model_path, test_file=None):
     else:
         pos = np.arange(len(t))
     x, r = Normalizer.from_state(ckpt["normalizer"]).apply(
-        read_features(data, t.index[pos], ckpt.get("relative_levels", False), checkpoint_table(ckpt, model_path)), t.rpm[pos])
+        read_features(data, t.index[pos], **checkpoint_inputs(ckpt, model_path)), t.rpm[pos])
     out = predict(model, x, r)
     c, d, w = t.cracked[pos], t.depth[pos], t.web[pos]
     deep = c & (d >= 0.2)

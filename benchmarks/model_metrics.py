@@ -19,7 +19,7 @@ import numpy as np
 from learn.data import Normalizer, read_features, read_table
 from learn.evaluate import Scored, model_scored
 from learn.metrics import METRIC_KEYS
-from learn.train import checkpoint_table, load_model
+from learn.train import checkpoint_inputs, load_model
 
 BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
 SHALLOW = (0.02, 0.05, 0.08, 0.10, 0.15, 0.20)
@@ -31,12 +31,11 @@ def model_scores(model_path, test_path):
     train = read_table(train_path)
     split = np.load(Path(model_path).parent / "split.npz")
     va = np.searchsorted(train.index, split["validation"])
-    relative = ckpt.get("relative_levels", False)
-    healthy = checkpoint_table(ckpt, model_path)
+    inputs = checkpoint_inputs(ckpt, model_path)
     norm = Normalizer.from_state(ckpt["normalizer"])
     test = read_table(test_path)
-    xv, rv = norm.apply(read_features(train_path, train.index[va], relative, healthy), train.rpm[va])
-    xt, rt = norm.apply(read_features(test_path, test.index, relative, healthy), test.rpm)
+    xv, rv = norm.apply(read_features(train_path, train.index[va], **inputs), train.rpm[va])
+    xt, rt = norm.apply(read_features(test_path, test.index, **inputs), test.rpm)
     scored = model_scored(model, ckpt, xv, rv, ~train.cracked[va], xt, rt)
     t = {"cracked": test.cracked, "depth": test.depth, "web": test.web, "rpm": test.rpm}
     return scored, t, test.web_elements

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from learn.data import Normalizer, read_features, read_table
 from learn.metrics import auc_subset
-from learn.train import checkpoint_table, load_model, predict
+from learn.train import checkpoint_inputs, load_model, predict
 
 
 def main():
@@ -26,7 +26,7 @@ def main():
     args = parser.parse_args()
     model, ckpt = load_model(Path(args.model))
     table = read_table(args.data)
-    x = read_features(args.data, table.index, ckpt.get("relative_levels", False), checkpoint_table(ckpt, args.model))
+    x = read_features(args.data, table.index, **checkpoint_inputs(ckpt, args.model))
     xn, rn = Normalizer.from_state(ckpt["normalizer"]).apply(x, table.rpm)
     score = predict(model, xn, rn)["presence"]
     cracked, depth, rpm = table.cracked, table.depth, table.rpm

@@ -15,7 +15,7 @@ import numpy as np
 from sklearn.metrics import roc_auc_score
 
 from learn.data import Normalizer, read_features, read_table
-from learn.train import checkpoint_table, load_model, predict
+from learn.train import checkpoint_inputs, load_model, predict
 
 
 def test_scores(model_path):
@@ -25,7 +25,7 @@ def test_scores(model_path):
     rows = np.load(Path(model_path).parent / "split.npz")["test"]
     pos = np.searchsorted(t.index, rows)
     x, r = Normalizer.from_state(ckpt["normalizer"]).apply(
-        read_features(data, rows, ckpt.get("relative_levels", False), checkpoint_table(ckpt, model_path)), t.rpm[pos])
+        read_features(data, rows, **checkpoint_inputs(ckpt, model_path)), t.rpm[pos])
     return t, pos, predict(model, x, r)["presence"], ckpt
 
 

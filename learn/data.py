@@ -93,30 +93,59 @@ def log_spectra(spectra: np.ndarray) -> np.ndarray:
 IN_BAND = 40  # the paper's excited band: its mean log level measures the load, not the crack
 
 
-def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=None) -> np.ndarray:
-    """Model inputs from amplitudes (n, c, K): the log spectra and, with ``relative``, the same
+def hz_view(levels: np.ndarray, rpm: np.ndarray, hz_step: float) -> np.ndarray:
+    """Line levels (n, c, K) read on a fixed frequency grid f_j = j·hz_step, j = 1..K, by linear
+    interpolation between the two half-order lines either side (line k at k·rpm/120 Hz).
+
+    In the order domain a resonance, fixed in Hz, sits at a line that moves with the speed; on
+    this grid it stays put, at every speed — also at speeds the network was not trained at
+    (README, "Speed extrapolation"). NaN where a grid point lies below the first line or beyond
+    the last carried one."""
+    levels = np.asarray(levels, np.float32)
+    k = levels.shape[-1]
+    u = (np.arange(1, k + 1) * hz_step)[None, :] / (np.asarray(rpm, float)[:, None] / 120.0)  # fractional line number
+    lo = np.floor(u).astype(np.int64)  # the line at or below f_j (1-based); lo + 1 above it
+    w = (u - lo).astype(np.float32)[:, None, :]
+    take = lambda line: np.take_along_axis(levels, np.broadcast_to(np.clip(line - 1, 0, k - 1)[:, None, :], levels.shape), -1)
+    # On a line itself (w = 0) its level alone: the next one may be NaN (above a band) or absent.
+    grid = np.where(w == 0, take(lo), (1 - w) * take(lo) + w * take(lo + 1))
+    outside = (lo < 1) | (lo > k) | ((lo == k) & (w[:, 0, :] > 0))
+    grid[np.broadcast_to(outside[:, None, :], grid.shape)] = np.nan
+    return grid
+
+
+def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=None,
+                 absolute: bool = True, hz_step: float | None = None) -> np.ndarray:
+    """Model inputs from amplitudes (n, c, K): the log spectra (``absolute``) and, with ``relative``, the same
     lines relative to each sample-channel's mean log level over k ≤ 40 — load and sensor gain
     cancel there, so the network need not learn the scaling. With a ``table``
     (simulate.healthy_table.HealthyTable) and the reported ``rpm`` of each sample, also the lines
     relative to the nominal healthy engine at that speed and at the load fitted to the sample's
     in-band lines: what is left is the engine's own deviation and the crack (README, "A physics
-    baseline as input")."""
+    baseline as input"). Without ``absolute`` the log spectra themselves are left out: their level
+    grows with speed (inertia forces ∝ Ω²), so it tells a network the speed, which does not
+    extrapolate past the trained speeds (README, "Speed extrapolation"). With ``hz_step`` (Hz), last,
+    the relative lines again on a fixed frequency grid (:func:`hz_view`; needs ``rpm``), which
+    learn.model.CrackNet reads with a branch of its own."""
     x = log_spectra(spectra)
-    rows = [x]
+    rows = [x] if absolute else []
     if relative:
         rows.append(x - x[..., :IN_BAND].mean(axis=-1, keepdims=True))
     if table is not None:
         healthy, _ = table.lines(np.asarray(rpm, float), log_x=x)
         rows.append(x - healthy)
+    if hz_step is not None:
+        rows.append(hz_view(x - x[..., :IN_BAND].mean(axis=-1, keepdims=True), rpm, hz_step))
     return rows[0] if len(rows) == 1 else np.concatenate(rows, axis=-2)
 
 
-def input_rows(channels: int, relative: bool, table=None) -> int:
+def input_rows(channels: int, relative: bool, table=None, absolute: bool = True, hz_step=None) -> int:
     """Rows of :func:`model_inputs` for ``channels`` channels."""
-    return channels * (1 + int(relative) + int(table is not None))
+    return channels * (int(absolute) + int(relative) + int(table is not None) + int(hz_step is not None))
 
 
-def read_features(path, rows: np.ndarray, relative: bool = False, table=None) -> np.ndarray:
+def read_features(path, rows: np.ndarray, relative: bool = False, table=None, absolute: bool = True,
+                  hz_step: float | None = None) -> np.ndarray:
     """Inputs (n, rows, K) of the given file rows (see :func:`model_inputs`; a ``table`` reads
     each sample's reported rpm too), read in sorted order, chunk by chunk."""
     rows = np.asarray(rows)
@@ -125,8 +154,9 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None) ->
         data = f["spectra"]
         chunk = data.chunks[0]
         sorted_rows = rows[order]
-        rpm = read(f, "params/rpm_measured") if table is not None else None
-        result = np.empty((rows.size, input_rows(data.shape[1], relative, table), data.shape[2]), np.float32)
+        rpm = read(f, "params/rpm_measured") if table is not None or hz_step is not None else None
+        result = np.empty((rows.size, input_rows(data.shape[1], relative, table, absolute, hz_step), data.shape[2]),
+                          np.float32)
         start = 0
         while start < sorted_rows.size:
             block = sorted_rows[start] // chunk
@@ -134,7 +164,7 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None) ->
             values = read(f, "spectra", slice(block * chunk, min((block + 1) * chunk, data.shape[0])))
             picked = sorted_rows[start:stop]
             result[order[start:stop]] = model_inputs(values[picked - block * chunk], relative, table,
-                                                     None if rpm is None else rpm[picked])
+                                                     None if rpm is None else rpm[picked], absolute, hz_step)
             start = stop
     return result
 
@@ -207,9 +237,9 @@ class SpectraDataset(torch.utils.data.Dataset):
     """Lazy (x, rpm, targets) items of some rows of a dataset file; the file is opened per process."""
 
     def __init__(self, table: Table, positions: np.ndarray, normalizer: Normalizer, relative: bool = False,
-                 healthy_table=None):
+                 healthy_table=None, absolute: bool = True, hz_step: float | None = None):
         self.table, self.positions, self.normalizer = table, np.asarray(positions), normalizer
-        self.relative, self.healthy_table = relative, healthy_table
+        self.relative, self.healthy_table, self.absolute, self.hz_step = relative, healthy_table, absolute, hz_step
         self._file = None
         self._cache = (None, None)
 
@@ -223,9 +253,10 @@ class SpectraDataset(torch.utils.data.Dataset):
         block = row // chunk
         if self._cache[0] != block:
             part = slice(block * chunk, (block + 1) * chunk)
-            rpm = read(self._file, "params/rpm_measured", part) if self.healthy_table is not None else None
+            needs_rpm = self.healthy_table is not None or self.hz_step is not None
+            rpm = read(self._file, "params/rpm_measured", part) if needs_rpm else None
             self._cache = (block, model_inputs(read(self._file, "spectra", part), self.relative,
-                                               self.healthy_table, rpm))
+                                               self.healthy_table, rpm, self.absolute, self.hz_step))
         return self._cache[1][row - block * chunk]
 
     def __getitem__(self, i):

@@ -22,7 +22,7 @@ from simulate.errors import InputError
 from simulate.spectra import amplitude_spectrum
 
 from .data import Normalizer, model_inputs
-from .train import checkpoint_table, load_model, predict
+from .train import checkpoint_inputs, load_model, predict
 
 POINTS_PER_LINE = 8  # resampled points per period of the top line (the generator stores 8K per cycle)
 
@@ -107,8 +107,7 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
                            int(ckpt.get("band_min_lines", 0)))
     norm = Normalizer.from_state(ckpt["normalizer"])
-    healthy = checkpoint_table(ckpt, model_path)
-    x, r = norm.apply(model_inputs(lines[None], ckpt.get("relative_levels", False), healthy, np.array([rpm], float)),
+    x, r = norm.apply(model_inputs(lines[None], rpm=np.array([rpm], float), **checkpoint_inputs(ckpt, model_path)),
                       np.array([rpm], float))
     out = predict(model, x, r)
     from scipy.special import expit

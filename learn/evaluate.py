@@ -32,7 +32,7 @@ from simulate.errors import InputError
 
 from .data import Normalizer, dataset_hash, read_features, read_table
 from .metrics import METRIC_KEYS, auc_subset, metric_set, pod_curve, with_intervals
-from .train import checkpoint_table, load_model, predict
+from .train import checkpoint_inputs, load_model, predict
 
 IN_BAND = 40
 SPEED_BINS = 6
@@ -131,11 +131,19 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     say(f"evaluate: {test_pos.size} test simulations ({'the run’s test split' if same_file else 'whole file'}); "
         f"baselines on {tr.size} training simulations")
     norm = Normalizer.from_state(ckpt["normalizer"])
-    relative = ckpt.get("relative_levels", False)
-    healthy = checkpoint_table(ckpt, model_path)  # the baselines read only the first rows: log lines
-    x_train_all = read_features(train_path, train_table.index, relative, healthy)
-    x_test = read_features(data_path, test_table.index[test_pos], relative, healthy)
+    inputs = checkpoint_inputs(ckpt, model_path)
+    x_train_all = read_features(train_path, train_table.index, **inputs)
+    x_test = read_features(data_path, test_table.index[test_pos], **inputs)
     n_ch = len(test_table.channels)
+    # The baselines see the log lines (and rpm): the model's first rows, or, for a model that does
+    # not take them (absolute_levels = false), read again and standardised on the training split.
+    if inputs["absolute"]:
+        lines_train_all, lines_test = x_train_all[:, :n_ch], x_test[:, :n_ch]
+        lines_norm = Normalizer(norm.mean[:n_ch], norm.std[:n_ch], norm.rpm_mean, norm.rpm_std)
+    else:
+        lines_train_all = read_features(train_path, train_table.index)
+        lines_test = read_features(data_path, test_table.index[test_pos])
+        lines_norm = Normalizer.fit(lines_train_all[tr], train_table.rpm[tr])
     t = {"cracked": test_table.cracked[test_pos], "depth": test_table.depth[test_pos],
          "web": test_table.web[test_pos], "rpm": test_table.rpm[test_pos], "snr_db": test_table.snr_db[test_pos]}
     if t["cracked"].all() or not t["cracked"].any():
@@ -148,7 +156,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     methods["model"] = model_scored(model, ckpt, xv, rv, ~train_table.cracked[va], xt, rt)
 
     # Baseline 1: R_c threshold on the best validation channel.
-    rc_train, rc_test = crack_index_features(x_train_all[:, :n_ch]), crack_index_features(x_test[:, :n_ch])
+    rc_train, rc_test = crack_index_features(lines_train_all), crack_index_features(lines_test)
     aucs = [auc_subset(train_table.cracked[va], train_table.depth[va], rc_train[va, c]) or 0.5
             for c in range(rc_train.shape[1])]
     best = int(np.argmax(aucs))
@@ -162,8 +170,9 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
 
     # The baselines see the log half-order amplitudes and rpm, as the issue defines them (not the
     # model's extra relative-level rows, which would double their fitting time).
-    xtr_n, rtr_n = norm.apply(x_train_all[tr], train_table.rpm[tr])
-    f_tr, f_va, f_te = _flat(xtr_n[:, :n_ch], rtr_n), _flat(xv[:, :n_ch], rv), _flat(xt[:, :n_ch], rt)
+    (ltr, rtr_n), (lva, rva), (lte, rte) = (lines_norm.apply(lines, rpm) for lines, rpm in (
+        (lines_train_all[tr], train_table.rpm[tr]), (lines_train_all[va], train_table.rpm[va]), (lines_test, t["rpm"])))
+    f_tr, f_va, f_te = _flat(ltr, rtr_n), _flat(lva, rva), _flat(lte, rte)
     c_tr = train_table.cracked[tr]
     d_tr, w_tr = train_table.depth[tr], train_table.web[tr]
     say("  fitting gradient boosting …")

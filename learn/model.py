@@ -34,6 +34,7 @@ class ModelConfig:
     dropout: float = 0.1
     bottleneck: int = 0  # > 0: a 1×1 convolution to this many channels before flattening
     use_rpm: bool = True  # True for checkpoints older than the option; TrainConfig (shipped: False) sets it
+    hz_rows: int = 0  # > 0: the last rows are a fixed-Hz grid (learn.data.hz_view), read by a branch of their own
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -43,21 +44,12 @@ class CrackNet(nn.Module):
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         self.cfg = cfg
-        w = cfg.width
-        self.features = nn.Sequential(
-            nn.Conv1d(cfg.channels, w, 5, padding=2), nn.GELU(),
-            nn.Conv1d(w, 2 * w, 5, stride=2, padding=2), nn.GELU(),
-            nn.Conv1d(2 * w, 2 * w, 5, stride=2, padding=2), nn.GELU(),
-        )
-        if cfg.bottleneck:
-            # Flattening keeps *which* line carries energy; a narrow 1×1 projection first keeps
-            # the dense layer small (2w·K/4 → bottleneck·K/4 inputs), which is where the model
-            # overfits: on 17.5k simulations its training loss kept falling for 8 epochs after the
-            # validation loss had stopped (README, "Results on the realistic protocol").
-            self.features.append(nn.Conv1d(2 * w, cfg.bottleneck, 1))
-            self.features.append(nn.GELU())
+        self.features = _conv_stack(cfg.channels - cfg.hz_rows, cfg)
+        # A second stack for the fixed-Hz rows: along them a position is a frequency, not an
+        # order, so their filters and dense weights must not be the order rows' ones.
+        self.hz_features = _conv_stack(cfg.hz_rows, cfg) if cfg.hz_rows else None
         with torch.no_grad():
-            flat = self.features(torch.zeros(1, cfg.channels, cfg.half_orders)).numel()
+            flat = self._flat(torch.zeros(1, cfg.channels, cfg.half_orders)).shape[1]
         self.trunk = nn.Sequential(
             nn.Linear(flat + int(cfg.use_rpm), cfg.hidden), nn.GELU(), nn.Dropout(cfg.dropout),
             nn.Linear(cfg.hidden, cfg.hidden), nn.GELU(),
@@ -66,14 +58,37 @@ class CrackNet(nn.Module):
         self.depth = nn.Linear(cfg.hidden, len(QUANTILES))
         self.location = nn.Linear(cfg.hidden, cfg.webs)
 
+    def _flat(self, x: torch.Tensor) -> torch.Tensor:
+        if self.hz_features is None:
+            return self.features(x).flatten(1)
+        split = x.shape[1] - self.cfg.hz_rows
+        return torch.cat([self.features(x[:, :split]).flatten(1), self.hz_features(x[:, split:]).flatten(1)], 1)
+
     def forward(self, x: torch.Tensor, rpm: torch.Tensor) -> dict[str, torch.Tensor]:
-        h = self.features(x).flatten(1)
+        h = self._flat(x)
         h = self.trunk(torch.cat([h, rpm[:, None]], dim=1) if self.cfg.use_rpm else h)
         q = self.depth(h)
         # Quantiles in order by construction: q50, then non-negative offsets either side.
         mid = q[:, 1]
         depth = torch.stack([mid - nn.functional.softplus(q[:, 0]), mid, mid + nn.functional.softplus(q[:, 2])], 1)
         return {"presence": self.presence(h)[:, 0], "depth": depth, "location": self.location(h)}
+
+
+def _conv_stack(rows: int, cfg: ModelConfig) -> nn.Sequential:
+    w = cfg.width
+    stack = nn.Sequential(
+        nn.Conv1d(rows, w, 5, padding=2), nn.GELU(),
+        nn.Conv1d(w, 2 * w, 5, stride=2, padding=2), nn.GELU(),
+        nn.Conv1d(2 * w, 2 * w, 5, stride=2, padding=2), nn.GELU(),
+    )
+    if cfg.bottleneck:
+        # Flattening keeps *which* line carries energy; a narrow 1×1 projection first keeps
+        # the dense layer small (2w·K/4 → bottleneck·K/4 inputs), which is where the model
+        # overfits: on 17.5k simulations its training loss kept falling for 8 epochs after the
+        # validation loss had stopped (README, "Results on the realistic protocol").
+        stack.append(nn.Conv1d(2 * w, cfg.bottleneck, 1))
+        stack.append(nn.GELU())
+    return stack
 
 
 def pinball(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

@@ -58,6 +58,8 @@ class TrainConfig:
     use_rpm: bool = False  # learn.model.ModelConfig.use_rpm; off: rpm does not extrapolate (README)
     threads: int = 2  # fixed, so the same seed gives the same weights on any CPU count
     relative_levels: bool = True  # add lines relative to the in-band mean level (learn.data.model_inputs)
+    absolute_levels: bool = True  # the log lines themselves; their level tells the speed (learn.data.model_inputs)
+    hz_view: bool = False  # add the relative lines on a fixed-Hz grid, read by a branch of their own (learn.data.hz_view)
     train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged
     healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
 
@@ -73,7 +75,7 @@ def load_train_config(path, **overrides) -> TrainConfig:
         for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
-        for key in ("relative_levels", "use_rpm"):
+        for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm"):
             flag = t.raw(key, getattr(d, key), "true or false")
             if not isinstance(flag, bool):
                 raise t.fail(key, "must be true or false")
@@ -89,6 +91,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
     cfg = TrainConfig(**values)
     if abs(sum(cfg.fractions) - 1.0) > 1e-9:
         raise InputError(f"{path}: fractions = {list(cfg.fractions)}: must sum to 1")
+    if not (cfg.absolute_levels or cfg.relative_levels or cfg.healthy_table):
+        raise InputError(f"{path}: absolute_levels = false with relative_levels = false and no healthy_table: no input left")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
     return cfg
@@ -159,7 +163,10 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         if healthy.channels != table.channels or healthy.log_lines.shape[3] != table.half_orders:
             raise InputError(f"healthy table {cfg.healthy_table}: its channels/lines ({list(healthy.channels)}, "
                              f"{healthy.log_lines.shape[3]}) differ from {data}'s ({list(table.channels)}, {table.half_orders})")
-    x_all = read_features(data, table.index, cfg.relative_levels, healthy)
+    # The fixed-Hz grid: K points at the half-order spacing of the slowest training speed, so it
+    # reaches as high as every line of that speed (learn.data.hz_view).
+    hz_step = float(table.rpm[tr].min()) / 120.0 if cfg.hz_view else None
+    x_all = read_features(data, table.index, cfg.relative_levels, healthy, cfg.absolute_levels, hz_step)
     norm = Normalizer.fit(x_all[tr], table.rpm[tr])
     x, rpm = norm.apply(x_all, table.rpm)
     cracked = table.cracked.astype(np.float32)
@@ -167,7 +174,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     web = np.maximum(table.web, 0)
     mcfg = ModelConfig(channels=x.shape[1], half_orders=x.shape[2], webs=len(table.web_elements),
                        width=cfg.width, hidden=cfg.hidden, dropout=cfg.dropout, bottleneck=cfg.bottleneck,
-                       use_rpm=cfg.use_rpm)
+                       use_rpm=cfg.use_rpm, hz_rows=len(table.channels) if cfg.hz_view else 0)
     model = CrackNet(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
@@ -218,7 +225,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "channels": list(table.channels), "half_orders": int(table.half_orders),
         "band_max_hz": table.band_max_hz, "band_min_lines": int(table.band_min_lines),
         "web_elements": list(table.web_elements), "train_config": _plain(asdict(cfg)),
-        "relative_levels": cfg.relative_levels,
+        "relative_levels": cfg.relative_levels, "absolute_levels": cfg.absolute_levels, "hz_step_hz": hz_step,
         "healthy_table": None if healthy is None else {"path": str(Path(cfg.healthy_table).resolve()),
                                                        "sha256": healthy.sha256},
         "best_epoch": best_epoch, "history": history,
@@ -245,6 +252,12 @@ def checkpoint_table(ckpt: dict, model_path: str | Path = "model"):
     if table.sha256 != ref["sha256"]:
         raise InputError(f"--model {model_path}: its healthy table {ref['path']} changed since training")
     return table
+
+
+def checkpoint_inputs(ckpt: dict, model_path: str | Path = "model") -> dict:
+    """Keyword arguments of learn.data.read_features / model_inputs that rebuild a model's inputs."""
+    return {"relative": ckpt.get("relative_levels", False), "table": checkpoint_table(ckpt, model_path),
+            "absolute": ckpt.get("absolute_levels", True), "hz_step": ckpt.get("hz_step_hz")}
 
 
 def load_model(path: str | Path) -> tuple[CrackNet, dict]:

@@ -196,6 +196,14 @@ def test_shipped_training_configs_load():
     assert not default.use_rpm and not speed.use_rpm
     with_rpm = load_train_config(configs / "train_speed_extrapolation_with_rpm.toml")
     assert with_rpm == dataclasses.replace(load_train_config(configs / "train_speed_extrapolation.toml"), use_rpm=True)
+    # The input studies (README, "Speed extrapolation: what the network keys on"): each is its
+    # shipped pair with one input changed, trained on one thread.
+    for base, study, change in [("train_default", "train_hz_view", {"hz_view": True}),
+                                ("train_speed_extrapolation", "train_speed_extrapolation_hz_view", {"hz_view": True}),
+                                ("train_default", "train_relative_only", {"absolute_levels": False}),
+                                ("train_speed_extrapolation", "train_speed_extrapolation_relative_only", {"absolute_levels": False})]:
+        expected = dataclasses.replace(load_train_config(configs / f"{base}.toml"), threads=1, **change)
+        assert load_train_config(configs / f"{study}.toml") == expected, study
 
 
 def test_bottleneck_shrinks_the_dense_input_and_older_configs_load_without_it():
@@ -288,3 +296,81 @@ def test_healthy_table_rows_are_the_lines_against_the_nominal_engine(learnable, 
     ckpt["healthy_table"]["path"] = str(other)
     with pytest.raises(InputError, match="changed since training"):
         checkpoint_table(ckpt, "m.pt")
+
+
+def test_relative_only_inputs_ignore_the_overall_level_and_leave_the_baselines_unchanged(run, learnable, tmp_path):
+    # absolute_levels = false: only the lines relative to each channel's in-band mean level, so a
+    # common factor on a channel's lines (a sensor gain; the Ω² growth of the inertia forces) is
+    # no input at all (learn.data.model_inputs).
+    from learn.data import model_inputs
+    from learn.train import load_train_config
+    from simulate.dataset import open_dataset, read
+
+    t = read_table(learnable)
+    with open_dataset(learnable) as f:
+        spectra = read(f, "spectra")[t.index[:6]]
+    n = spectra.shape[1]
+    gain = np.array([10.0, 0.3, 2.0, 1.0, 5.0, 0.01][:n])[None, :, None]
+    rel = model_inputs(spectra, True, absolute=False)
+    assert rel.shape[1] == n and np.array_equal(rel, model_inputs(spectra, True)[:, n:])
+    assert np.allclose(model_inputs(spectra * gain, True, absolute=False), rel, atol=1e-5)
+    assert not np.allclose(model_inputs(spectra * gain, True)[:, :n], model_inputs(spectra, True)[:, :n], atol=1e-2)
+    # Nothing left to learn from is refused, naming the fields.
+    cfg = tmp_path / "none.toml"
+    cfg.write_text("absolute_levels = false\nrelative_levels = false\n")
+    with pytest.raises(InputError, match="absolute_levels = false with relative_levels = false"):
+        load_train_config(cfg)
+    # Trained with the same seed (so the same split), the model's inputs differ but evaluate's
+    # baselines, which always see the log lines standardised on the training split, do not.
+    out = tmp_path / "rel"
+    train(learnable, out, dataclasses.replace(TINY, absolute_levels=False), progress=False)
+    model, ckpt = load_model(out / "model.pt")
+    assert ckpt["absolute_levels"] is False and model.cfg.channels == n
+    assert np.array_equal(np.load(out / "split.npz")["test"], np.load(run[0] / "split.npz")["test"])
+    rel_metrics = evaluate(out / "model.pt", learnable, tmp_path / "e_rel", resamples=10, progress=False, figures=False)
+    abs_metrics = evaluate(run[0] / "model.pt", learnable, tmp_path / "e_abs", resamples=10, progress=False, figures=False)
+    for name in ("threshold", "gradient_boosting", "logistic"):
+        for key in METRIC_KEYS:
+            expected = abs_metrics["baselines"][name][key]
+            assert rel_metrics["baselines"][name][key] == (expected if expected is None else pytest.approx(expected, rel=1e-9, abs=1e-12)), (name, key)
+
+
+def test_hz_view_has_a_branch_of_its_own_is_checkpointed_and_reaches_diagnose(learnable, tmp_path, capsys):
+    """train hz_view = true: the relative lines on a fixed-Hz grid (learn.data.hz_view) are the
+    last input rows, read by their own convolution stack; the grid step is the slowest training
+    speed's half-order spacing, stored with the model, so diagnose rebuilds the same inputs."""
+    from learn.data import model_inputs
+    from learn.model import CrackNet, ModelConfig
+
+    two = CrackNet(ModelConfig(channels=18, half_orders=240, webs=8, bottleneck=8, hz_rows=6, use_rpm=False))
+    assert two.features[0].in_channels == 12 and two.hz_features[0].in_channels == 6
+    assert two.trunk[0].in_features == 2 * 8 * 60
+    two.eval()
+    x = torch.randn(2, 18, 240)
+    moved = x.clone()
+    moved[:, 12:] += 1.0  # the Hz rows reach the output through their own branch
+    assert not torch.equal(two(x, torch.zeros(2))["presence"], two(moved, torch.zeros(2))["presence"])
+    assert "hz_features.0.weight" in two.state_dict()
+    assert not any(k.startswith("hz_") for k in CrackNet(ModelConfig(channels=12, half_orders=240, webs=8)).state_dict())
+
+    out = tmp_path / "hz"
+    train(learnable, out, dataclasses.replace(TINY, epochs=3, hz_view=True), progress=False)
+    model, ckpt = load_model(out / "model.pt")
+    t = read_table(learnable)
+    split = np.load(out / "split.npz")
+    n = len(t.channels)
+    assert ckpt["hz_step_hz"] == pytest.approx(t.rpm[np.searchsorted(t.index, split["train"])].min() / 120.0)
+    assert model.cfg.hz_rows == n and model.cfg.channels == 3 * n
+    with h5py.File(learnable, "r") as f:
+        sig, rpm, lines = f["signals"][0].astype(float), float(f["params/rpm"][0]), f["spectra"][0].astype(float)
+    channels = [c.decode() if isinstance(c, bytes) else str(c) for c in f_channels(learnable)]
+    np.savez(tmp_path / "rec.npz", sample_rate_hz=sig.shape[1] * rpm / 120.0,
+             **{c: np.tile(sig[i], 3) for i, c in enumerate(channels)})
+    assert main(["diagnose", "--model", str(out / "model.pt"), "--signal", str(tmp_path / "rec.npz"),
+                 "--rpm", str(rpm), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)["presence_probability"]
+    # The generator's own lines through the checkpoint's inputs: the same probability.
+    x, r = Normalizer.from_state(ckpt["normalizer"]).apply(
+        model_inputs(lines[None], True, rpm=np.array([rpm]), hz_step=ckpt["hz_step_hz"]), np.array([rpm]))
+    expected = 1.0 / (1.0 + np.exp(-predict(model, x, r)["presence"][0] / ckpt["temperature"]))
+    assert got == pytest.approx(expected, abs=1e-3)

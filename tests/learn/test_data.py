@@ -1,0 +1,55 @@
+"""Model inputs (learn/data.py): the fixed-Hz view of the half-order lines against closed forms."""
+
+import numpy as np
+
+from learn.data import hz_view, model_inputs
+
+
+def lines_at(rpm, k, level_of_hz):
+    """(n, 1, k) levels of half-order lines k·rpm/120 Hz, n speeds."""
+    f = np.arange(1, k + 1)[None, :] * np.asarray(rpm, float)[:, None] / 120.0
+    return level_of_hz(f)[:, None, :]
+
+
+def test_hz_view_reads_lines_linear_in_frequency_exactly_and_nan_outside_them():
+    rpm, k, step = np.array([600.0, 1200.0, 2400.0]), 40, 5.0
+    grid = hz_view(lines_at(rpm, k, lambda f: 3.0 + 0.01 * f), rpm, step)[:, 0]
+    f = np.arange(1, k + 1) * step
+    for i, r in enumerate(rpm):
+        first, last = r / 120.0, k * r / 120.0  # the lines' span in Hz
+        inside = (f >= first) & (f <= last)
+        assert np.allclose(grid[i, inside], 3.0 + 0.01 * f[inside], atol=1e-5)  # linear: interpolation is exact
+        assert np.all(np.isnan(grid[i, ~inside]))
+    assert np.isfinite(grid[0, -1])  # 600 rpm: the grid's last point is the last line itself (200 Hz)
+
+
+def test_hz_view_keeps_a_resonance_at_its_frequency_at_any_speed():
+    # A resonance peak fixed in Hz (a parabola in log level, 1 kHz): in the order domain its line
+    # moves with the speed; on the Hz grid it stays at 1 kHz, within linear interpolation's error
+    # bound h²/8·|g''| for line spacing h (the largest here: 2,700 rpm, h = 22.5 Hz).
+    g = lambda f: -((f - 1000.0) / 300.0) ** 2
+    rpm, k, step = np.array([900.0, 1800.0, 2700.0]), 200, 10.0
+    lines = lines_at(rpm, k, g)
+    grid = hz_view(lines, rpm, step)[:, 0]
+    f = np.arange(1, k + 1) * step
+    bound = (2700.0 / 120.0) ** 2 / 8 * 2 / 300.0 ** 2
+    both = np.all(np.isfinite(grid), axis=0)
+    assert both.sum() > 100 and np.max(np.abs(grid[:, both] - g(f[both]))) <= bound + 1e-6
+    peak_hz = f[np.argmax(np.nan_to_num(grid, nan=-np.inf), axis=1)]
+    assert np.all(np.abs(peak_hz - 1000.0) <= step)  # at 1 kHz (± one grid step) at every speed
+    assert len(set(np.argmax(lines[:, 0], axis=1))) == 3  # while the order lines' peak moves
+
+
+def test_hz_view_leaves_lines_above_a_band_nan_and_model_inputs_put_it_last():
+    rpm, k = np.array([1200.0]), 60
+    lines = lines_at(rpm, k, lambda f: 1.0 + 0 * f)
+    lines[..., 30:] = np.nan  # above a band fixed in Hz (spectra.max_hz = 300 Hz at 1,200 rpm)
+    grid = hz_view(lines, rpm, 5.0)[0, 0]
+    f = np.arange(1, k + 1) * 5.0
+    assert np.all(grid[(f >= 10.0) & (f <= 300.0)] == 1.0) and np.all(np.isnan(grid[f > 300.0]))
+    spectra = 10.0 ** np.random.default_rng(0).normal(size=(4, 2, k))
+    rpm4 = np.array([600.0, 900.0, 1200.0, 1500.0])
+    x = model_inputs(spectra, True, rpm=rpm4, hz_step=5.0)
+    plain = model_inputs(spectra, True)
+    assert x.shape == (4, 6, k) and np.array_equal(x[:, :4], plain)
+    assert np.array_equal(x[:, 4:], hz_view(plain[:, 2:], rpm4, 5.0), equal_nan=True)
