@@ -35,6 +35,7 @@ class ModelConfig:
     bottleneck: int = 0  # > 0: a 1×1 convolution to this many channels before flattening
     use_rpm: bool = True  # True for checkpoints older than the option; TrainConfig (shipped: False) sets it
     hz_rows: int = 0  # > 0: the last rows are a fixed-Hz grid (learn.data.hz_view), read by a branch of their own
+    speed_adversary: bool = False  # a head guessing the speed, which the trunk learns to confuse (training only)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -57,6 +58,14 @@ class CrackNet(nn.Module):
         self.presence = nn.Linear(cfg.hidden, 1)
         self.depth = nn.Linear(cfg.hidden, len(QUANTILES))
         self.location = nn.Linear(cfg.hidden, cfg.webs)
+        # Adversarial training with the speed as the domain: this head learns to read the speed
+        # from the shared features, and the trunk learns to make it guess the mean speed (the
+        # "domain confusion" loss of Tzeng et al. 2015, "Simultaneous deep transfer across
+        # domains and tasks"), so that the features keep no speed for the other heads to
+        # extrapolate. (A gradient reversal, Ganin & Lempitsky 2015, was tried first: with a
+        # regression head the trunk maximises an unbounded MSE and the training diverged.)
+        self.speed = (nn.Sequential(nn.Linear(cfg.hidden, 64), nn.GELU(), nn.Linear(64, 1))
+                      if cfg.speed_adversary else None)
 
     def _flat(self, x: torch.Tensor) -> torch.Tensor:
         if self.hz_features is None:
@@ -71,7 +80,14 @@ class CrackNet(nn.Module):
         # Quantiles in order by construction: q50, then non-negative offsets either side.
         mid = q[:, 1]
         depth = torch.stack([mid - nn.functional.softplus(q[:, 0]), mid, mid + nn.functional.softplus(q[:, 2])], 1)
-        return {"presence": self.presence(h)[:, 0], "depth": depth, "location": self.location(h)}
+        out = {"presence": self.presence(h)[:, 0], "depth": depth, "location": self.location(h)}
+        if self.speed is not None:
+            # The head's guess from features it cannot change (its own loss), and its guess with its
+            # weights frozen, whose gradient reaches only the trunk (the confusion loss).
+            out["speed"] = self.speed(h.detach())[:, 0]
+            frozen = {name: p.detach() for name, p in self.speed.named_parameters()}
+            out["speed_confusion"] = torch.func.functional_call(self.speed, frozen, (h,))[:, 0]
+        return out
 
 
 def _conv_stack(rows: int, cfg: ModelConfig) -> nn.Sequential:

@@ -60,6 +60,7 @@ class TrainConfig:
     relative_levels: bool = True  # add lines relative to the in-band mean level (learn.data.model_inputs)
     absolute_levels: bool = True  # the log lines themselves; their level tells the speed (learn.data.model_inputs)
     hz_view: bool = False  # add the relative lines on a fixed-Hz grid, read by a branch of their own (learn.data.hz_view)
+    weight_speed_adversary: float = 0.0  # > 0: + w·(speed head's MSE + its frozen guess², the trunk's confusion loss) (learn.model)
     train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged
     healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
 
@@ -72,7 +73,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
         d = TrainConfig()
         for key in ("epochs", "batch_size", "patience", "seed", "width", "hidden", "threads", "bottleneck"):
             values[key] = t.integer(key, getattr(d, key), minimum=0 if key in ("seed", "bottleneck") else 1)
-        for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout"):
+        for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout",
+                    "weight_speed_adversary"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
         for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm"):
@@ -98,7 +100,9 @@ def load_train_config(path, **overrides) -> TrainConfig:
     return cfg
 
 
-def _losses(out, cracked, depth, web, cfg: TrainConfig):
+def _losses(out, cracked, depth, web, cfg: TrainConfig, rpm=None):
+    """The weighted loss and its parts; with ``rpm`` (training batches only) also the speed
+    adversary's term, which early stopping and the reported validation loss leave out."""
     bce = nn.functional.binary_cross_entropy_with_logits(out["presence"], cracked)
     m = cracked > 0.5
     if m.any():
@@ -107,7 +111,13 @@ def _losses(out, cracked, depth, web, cfg: TrainConfig):
     else:
         dep = loc = torch.zeros(())
     total = cfg.weight_presence * bce + cfg.weight_depth * dep + cfg.weight_location * loc
-    return total, {"presence": bce.item(), "depth": dep.item(), "location": loc.item()}
+    parts = {"presence": bce.item(), "depth": dep.item(), "location": loc.item()}
+    if rpm is not None and "speed" in out:
+        # The head fits the (standardised) speed; the trunk pulls its guess to 0, the mean speed.
+        speed = nn.functional.mse_loss(out["speed"], rpm)
+        total = total + cfg.weight_speed_adversary * (speed + torch.mean(out["speed_confusion"] ** 2))
+        parts["speed_mse"] = speed.item()
+    return total, parts
 
 
 @torch.no_grad()
@@ -174,7 +184,8 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     web = np.maximum(table.web, 0)
     mcfg = ModelConfig(channels=x.shape[1], half_orders=x.shape[2], webs=len(table.web_elements),
                        width=cfg.width, hidden=cfg.hidden, dropout=cfg.dropout, bottleneck=cfg.bottleneck,
-                       use_rpm=cfg.use_rpm, hz_rows=len(table.channels) if cfg.hz_view else 0)
+                       use_rpm=cfg.use_rpm, hz_rows=len(table.channels) if cfg.hz_view else 0,
+                       speed_adversary=cfg.weight_speed_adversary > 0)
     model = CrackNet(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
@@ -188,7 +199,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         for i in range(0, perm.numel(), cfg.batch_size):
             b = perm[i:i + cfg.batch_size]
             xb, rb, cb, db, wb = (t[b] for t in tensors)
-            loss, _ = _losses(model(xb, rb), cb, db, wb, cfg)
+            loss, _ = _losses(model(xb, rb), cb, db, wb, cfg, rb)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -198,7 +209,10 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         model.eval()
         with torch.no_grad():
             vb = torch.from_numpy(va)
-            val_loss, parts = _losses(model(*(t[vb] for t in tensors[:2])), *(t[vb] for t in tensors[2:]), cfg)
+            out_v = model(*(t[vb] for t in tensors[:2]))
+            val_loss, parts = _losses(out_v, *(t[vb] for t in tensors[2:]), cfg)
+            if "speed" in out_v:  # how much speed the adversary still reads from the features (≈ 1: none)
+                parts["speed_mse"] = float(nn.functional.mse_loss(out_v["speed"], tensors[1][vb]))
         history.append({"epoch": epoch + 1, "train_loss": total / seen, "val_loss": float(val_loss), **{f"val_{k}": v for k, v in parts.items()}})
         improved = float(val_loss) < best_loss - 1e-6
         if improved:
@@ -206,8 +220,9 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         else:
             stale += 1
         if progress:
+            adversary = f", speed MSE {parts['speed_mse']:.3f}" if "speed_mse" in parts else ""
             print(f"epoch {epoch + 1:3d}/{cfg.epochs}  train {total / seen:.4f}  val {float(val_loss):.4f} "
-                  f"(presence {parts['presence']:.3f}, depth {parts['depth']:.4f}, location {parts['location']:.3f})"
+                  f"(presence {parts['presence']:.3f}, depth {parts['depth']:.4f}, location {parts['location']:.3f}{adversary})"
                   f"{'  *' if improved else ''}  {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
         if stale >= cfg.patience:
             break

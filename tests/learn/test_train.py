@@ -201,7 +201,9 @@ def test_shipped_training_configs_load():
     for base, study, change in [("train_default", "train_hz_view", {"hz_view": True}),
                                 ("train_speed_extrapolation", "train_speed_extrapolation_hz_view", {"hz_view": True}),
                                 ("train_default", "train_relative_only", {"absolute_levels": False}),
-                                ("train_speed_extrapolation", "train_speed_extrapolation_relative_only", {"absolute_levels": False})]:
+                                ("train_speed_extrapolation", "train_speed_extrapolation_relative_only", {"absolute_levels": False}),
+                                ("train_default", "train_speed_adversary", {"weight_speed_adversary": 1.0}),
+                                ("train_speed_extrapolation", "train_speed_extrapolation_speed_adversary", {"weight_speed_adversary": 1.0})]:
         expected = dataclasses.replace(load_train_config(configs / f"{base}.toml"), threads=1, **change)
         assert load_train_config(configs / f"{study}.toml") == expected, study
 
@@ -374,3 +376,37 @@ def test_hz_view_has_a_branch_of_its_own_is_checkpointed_and_reaches_diagnose(le
         model_inputs(lines[None], True, rpm=np.array([rpm]), hz_step=ckpt["hz_step_hz"]), np.array([rpm]))
     expected = 1.0 / (1.0 + np.exp(-predict(model, x, r)["presence"][0] / ckpt["temperature"]))
     assert got == pytest.approx(expected, abs=1e-3)
+
+
+def test_speed_adversary_trains_the_head_on_the_speed_and_the_trunk_to_confuse_it(learnable, tmp_path):
+    """weight_speed_adversary > 0 (adversarial training, the speed as the domain): the speed head's
+    MSE moves only the head; the confusion term (its guess squared, head frozen) moves only the
+    trunk, by exactly the gradient of that guess through the trunk; with weight 0 there is no head."""
+    from learn.model import CrackNet, ModelConfig
+
+    torch.manual_seed(0)
+    net = CrackNet(ModelConfig(channels=12, half_orders=80, webs=2, width=4, hidden=16, use_rpm=False, speed_adversary=True))
+    x, rpm = torch.randn(7, 12, 80), torch.randn(7)
+    net.eval()  # no dropout: every pass sees the same features (gradients flow in eval mode too)
+
+    def grads(loss):
+        net.zero_grad()
+        loss.backward()
+        g = lambda module: {n: (torch.zeros_like(q) if q.grad is None else q.grad.clone()) for n, q in module.named_parameters()}
+        return g(net.trunk), g(net.speed)
+
+    trunk, head = grads(torch.nn.functional.mse_loss(net(x, rpm)["speed"], rpm))
+    assert all(v.abs().max() == 0 for v in trunk.values()) and all(v.abs().max() > 0 for v in head.values())
+    trunk, head = grads(torch.mean(net(x, rpm)["speed_confusion"] ** 2))
+    assert all(v.abs().max() == 0 for v in head.values())
+    direct, _ = grads(torch.mean(net.speed(net.trunk(net._flat(x)))[:, 0] ** 2))
+    assert all(torch.allclose(trunk[n], direct[n], atol=1e-7) and direct[n].abs().max() > 0 for n in direct)
+    assert "speed" not in CrackNet(ModelConfig(channels=12, half_orders=80, webs=2, width=4, hidden=16))(x, rpm)
+    # Trained through the CLI config key: the checkpoint carries the head, loads, and predicts.
+    out = tmp_path / "adv"
+    train(learnable, out, dataclasses.replace(TINY, epochs=3, weight_speed_adversary=1.0), progress=False)
+    model, ckpt = load_model(out / "model.pt")
+    assert model.cfg.speed_adversary and any(k.startswith("speed.") for k in ckpt["state_dict"])
+    assert "val_speed_mse" in ckpt["history"][-1] and ckpt["history"][-1]["val_loss"] == pytest.approx(
+        TINY.weight_presence * ckpt["history"][-1]["val_presence"] + TINY.weight_depth * ckpt["history"][-1]["val_depth"]
+        + TINY.weight_location * ckpt["history"][-1]["val_location"], rel=1e-5)  # early stopping ignores the adversary
