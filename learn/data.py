@@ -128,14 +128,15 @@ def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=Non
     the relative lines again on a fixed frequency grid (:func:`hz_view`; needs ``rpm``), which
     learn.model.CrackNet reads with a branch of its own."""
     x = log_spectra(spectra)
+    rel = x - x[..., :IN_BAND].mean(axis=-1, keepdims=True) if relative or hz_step is not None else None
     rows = [x] if absolute else []
     if relative:
-        rows.append(x - x[..., :IN_BAND].mean(axis=-1, keepdims=True))
+        rows.append(rel)
     if table is not None:
         healthy, _ = table.lines(np.asarray(rpm, float), log_x=x)
         rows.append(x - healthy)
     if hz_step is not None:
-        rows.append(hz_view(x - x[..., :IN_BAND].mean(axis=-1, keepdims=True), rpm, hz_step))
+        rows.append(hz_view(rel, rpm, hz_step))
     return rows[0] if len(rows) == 1 else np.concatenate(rows, axis=-2)
 
 
