@@ -17,17 +17,8 @@ import argparse
 import numpy as np
 from sklearn.metrics import roc_auc_score
 
-from learn.data import Normalizer, read_features, read_table
+from learn.data import Normalizer, input_groups, read_features, read_table
 from learn.train import checkpoint_inputs, load_model, predict
-
-
-def input_groups(ckpt, channels: int) -> dict[str, list[int]]:
-    """Row indices of each input group, in learn.data.model_inputs' order."""
-    inputs = checkpoint_inputs(ckpt)
-    names = [name for name, on in (("log lines", inputs["absolute"]), ("relative lines", inputs["relative"]),
-                                   ("healthy-table residual", inputs["table"] is not None),
-                                   ("fixed-Hz view", inputs["hz_step"] is not None)) if on]
-    return {name: list(range(i * channels, (i + 1) * channels)) for i, name in enumerate(names)}
 
 
 def main():
@@ -68,7 +59,7 @@ def main():
         x_low, _, s_low = scored(low)
         print(f"  healthy engines above {limit + 400:.0f} rpm ({high.size}): median logit {np.median(s_high):+.2f}; "
               f"{limit - 400:.0f}–{limit:.0f} rpm: {np.median(s_low):+.2f}")
-        for name, rows in input_groups(ckpt, len(t.channels)).items():
+        for name, rows in input_groups(len(t.channels), **inputs).items():
             swapped = x_high.copy()
             swapped[:, rows] = x_low[:, rows]
             print(f"    {name:24s} swapped for the slower engines': median logit "

@@ -140,9 +140,17 @@ def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=Non
     return rows[0] if len(rows) == 1 else np.concatenate(rows, axis=-2)
 
 
+def input_groups(channels: int, relative: bool, table=None, absolute: bool = True, hz_step=None) -> dict[str, range]:
+    """The row range of each input group of :func:`model_inputs`, in its order."""
+    on = [name for name, used in (("log lines", absolute), ("relative lines", relative),
+                                  ("healthy-table residual", table is not None), ("fixed-Hz view", hz_step is not None))
+          if used]
+    return {name: range(i * channels, (i + 1) * channels) for i, name in enumerate(on)}
+
+
 def input_rows(channels: int, relative: bool, table=None, absolute: bool = True, hz_step=None) -> int:
     """Rows of :func:`model_inputs` for ``channels`` channels."""
-    return channels * (int(absolute) + int(relative) + int(table is not None) + int(hz_step is not None))
+    return channels * len(input_groups(channels, relative, table, absolute, hz_step))
 
 
 def read_features(path, rows: np.ndarray, relative: bool = False, table=None, absolute: bool = True,
