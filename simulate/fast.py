@@ -328,33 +328,110 @@ def _jump(coef, partner, omega_half, t, powers, out):
 
 @njit(cache=True)
 def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau):
-    """g and ġ at t0 + τ for the departure h given at t0; h_tau receives the departure there."""
+    """g and ġ at t0 + τ for the departure h given at t0; h_tau receives the departure there.
+
+    Also returns Σ_j |Re| + |Im| of the modal terms, the scale of their rounding error: g is a
+    sum of 2r + N + 1 terms that cancel to a small g near a switch."""
     gh = complex(0.0, 0.0)
     dh = complex(0.0, 0.0)
+    size = 0.0
     for j in range(h.size):
         x = np.exp(lam[j] * tau) * h[j]
         h_tau[j] = x
         e = x * g_row[j]
         gh += e
         dh += lam[j] * e
+        size += abs(e.real) + abs(e.imag)  # not |e|: hypot would cost as much as the exponential
     gp, dp = _series(g_hat, omega_half, t0 + tau)
-    return gh.real + gp.real, dh.real + dp.real
+    return gh.real + gp.real, dh.real + dp.real, size
 
 
 @njit(cache=True)
-def _locate(h, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1, h_tau):
+def _g_jet(h, lam, g_row, g_hat, omega_half, t):
+    """ġ and g̈ at t for the departure h given at t itself: no exponential to evaluate."""
+    d = complex(0.0, 0.0)
+    dd = complex(0.0, 0.0)
+    for j in range(h.size):
+        e = g_row[j] * h[j] * lam[j]
+        d += e
+        dd += lam[j] * e
+    z = complex(math.cos(omega_half * t), math.sin(omega_half * t))
+    p = complex(1.0, 0.0)
+    for n in range(g_hat.size):
+        w = 1j * omega_half * n
+        c = g_hat[n] * p * w
+        d += c
+        dd += c * w
+        p *= z
+    return d.real, dd.real
+
+
+@njit(cache=True)
+def _hermite5(p0, d0, c0, p1, d1, c1, x):
+    """The quintic on [0, 1] with value, slope and curvature p, d, c at both ends."""
+    x2 = x * x
+    x3 = x2 * x
+    x4 = x3 * x
+    x5 = x4 * x
+    h0 = 1.0 - 10.0 * x3 + 15.0 * x4 - 6.0 * x5
+    h1 = x - 6.0 * x3 + 8.0 * x4 - 3.0 * x5
+    h2 = 0.5 * (x2 - 3.0 * x3 + 3.0 * x4 - x5)
+    h3 = 10.0 * x3 - 15.0 * x4 + 6.0 * x5
+    h4 = -4.0 * x3 + 7.0 * x4 - 3.0 * x5
+    h5 = 0.5 * (x3 - 2.0 * x4 + x5)
+    return p0 * h0 + d0 * h1 + c0 * h2 + p1 * h3 + d1 * h4 + c1 * h5
+
+
+HERMITE_SAMPLES = 16  # where the start guess looks for the quintic's first sign change
+
+
+@njit(cache=True)
+def _hermite_guess(p0, d0, c0, p1, d1, c1):
+    """x ∈ (0, 1): the first root of the quintic Hermite interpolant (p0, p1 of opposite signs)."""
+    a, fa = 0.0, p0
+    b = 1.0
+    for i in range(1, HERMITE_SAMPLES + 1):
+        b = i / HERMITE_SAMPLES
+        fb = _hermite5(p0, d0, c0, p1, d1, c1, b) if i < HERMITE_SAMPLES else p1
+        if (fb < 0.0) != (fa < 0.0):
+            break
+        a, fa = b, fb
+    for _ in range(40):  # bisection on the polynomial: scalar work only
+        m = 0.5 * (a + b)
+        fm = _hermite5(p0, d0, c0, p1, d1, c1, m)
+        if (fm < 0.0) == (fa < 0.0):
+            a, fa = m, fm
+        else:
+            b = m
+    return 0.5 * (a + b)
+
+
+ROUNDOFF = 1e-14  # |g − target| below this × Σ|terms| is g's own rounding error: converged
+
+
+@njit(cache=True)
+def _locate(h, h_end, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1, h_tau):
     """τ ∈ (0, dt] with g(t0 + τ) = target, g0/g1 on either side: safeguarded Newton.
 
+    ``h`` and ``h_end`` are the departures at t0 and t0 + dt (same state). The start is the first
+    root of the quintic matching g, ġ, g̈ at both ends (those cost no exponential; each Newton
+    step costs 2r), and the iteration stops at g's rounding-error level: without it, the steps
+    after convergence chase rounding noise (bisecting) for ~10 more evaluations a switch.
     h_tau is left holding the departure at t0 + τ (each Newton step evaluates it anyway)."""
     lo, hi = 0.0, dt
     f_lo = g0 - target
-    tau = dt * f_lo / (f_lo - (g1 - target)) if g1 != g0 else 0.5 * dt
+    d0, c0 = _g_jet(h, lam, g_row, g_hat, omega_half, t0)
+    d1, c1 = _g_jet(h_end, lam, g_row, g_hat, omega_half, t0 + dt)
+    tau = dt * _hermite_guess(f_lo, d0 * dt, c0 * dt * dt, g1 - target, d1 * dt, c1 * dt * dt)
+    series_size = 0.0  # the particular part's share of the rounding scale
+    for n in range(g_hat.size):
+        series_size += abs(g_hat[n].real) + abs(g_hat[n].imag)
     evaluated = -1.0
     for _ in range(60):
-        g, dg = _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau)
+        g, dg, size = _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau)
         evaluated = tau
         f = g - target
-        if abs(f) <= 1e-13 * (abs(target) + abs(g0) + abs(g1)) + 1e-300:
+        if abs(f) <= ROUNDOFF * (size + series_size) + 1e-300:
             break
         if (f < 0.0) == (f_lo < 0.0):
             lo, f_lo = tau, f
@@ -500,7 +577,7 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
             else:
                 break
             rest = dt - tau0
-            tau = _locate(h0, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0, rest,
+            tau = _locate(h0, h, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0, rest,
                           target, g_start, g_end, work)  # work: the departure at the switch
             ts = t0 + tau0 + tau
             if want_lines:  # the interval in the old state ends here

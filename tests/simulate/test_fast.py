@@ -236,6 +236,62 @@ def test_blocked_boundary_terms_equal_the_direct_sum():
         assert np.allclose(bounds[s], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
 
 
+def test_quintic_hermite_start_reproduces_quintics_and_finds_the_first_root():
+    # The switch search starts from the quintic matching g, ġ, g̈ at a step's two ends
+    # (simulate.fast._hermite5): it must reproduce any quintic exactly, and the start guess must
+    # be that quintic's first sign change in (0, 1) even when it has three.
+    from simulate import fast
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        c = rng.standard_normal(6)
+        p = np.polynomial.Polynomial(c)
+        d, dd = p.deriv(), p.deriv(2)
+        for x in np.linspace(0.0, 1.0, 11):
+            assert math.isclose(fast._hermite5(p(0), d(0), dd(0), p(1), d(1), dd(1), x), p(x),
+                                rel_tol=1e-12, abs_tol=1e-12 * np.abs(c).sum())
+    roots = (0.23, 0.51, 0.87)  # (x − r1)(x − r2)(x − r3)(1 + x²): three roots, the first wanted
+    p = np.polynomial.Polynomial.fromroots(roots) * np.polynomial.Polynomial([1.0, 0.0, 1.0])
+    d, dd = p.deriv(), p.deriv(2)
+    guess = fast._hermite_guess(p(0), d(0), dd(0), p(1), d(1), dd(1))
+    assert abs(guess - roots[0]) < 1e-9
+
+
+def test_switch_location_converges_to_rounding_error():
+    # g(τ) = Re Σ_j g_j h_j e^{λ_j τ} + Re Σ_n ĝ_n e^{iΩ_n τ}: _locate must land on g = target to
+    # g's own rounding level (the root found independently by brentq on the same sum) and leave
+    # the departure there in h_tau.
+    from scipy.optimize import brentq
+
+    from simulate import fast
+
+    rng = np.random.default_rng(11)
+    n = 40
+    lam = -rng.uniform(50.0, 5e3, n) + 1j * rng.uniform(1e3, 3e5, n)
+    h = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    g_row = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    g_hat = (rng.standard_normal(9) + 1j * rng.standard_normal(9)) * 0.1
+    omega_half, t0, dt = 2 * math.pi * 12.5, 0.0123, 1e-5
+
+    def g(tau):
+        return float((g_row * h * np.exp(lam * tau)).sum().real
+                     + (g_hat * np.exp(1j * omega_half * np.arange(9) * (t0 + tau))).sum().real)
+
+    grid = np.linspace(0.0, dt, 201)
+    values = np.array([g(x) for x in grid])
+    i = int(np.flatnonzero(np.diff(np.sign(values - values[0])) != 0)[0])  # the first crossing
+    target = 0.5 * (values[i] + values[i + 1])
+    truth = brentq(lambda x: g(x) - target, grid[i], grid[i + 1], xtol=1e-30, rtol=1e-15)
+    a, b = grid[i - 3] if i >= 3 else 0.0, grid[i + 4]  # a step that holds only this crossing
+    h_a, h_b = h * np.exp(lam * a), h * np.exp(lam * b)
+    h_tau = np.empty(n, complex)
+    tau = fast._locate(h_a, h_b, lam, g_row, g_hat, omega_half, t0 + a, b - a, target, g(a), g(b), h_tau)
+    slope = abs(g(truth + 1e-12) - g(truth - 1e-12)) / 2e-12
+    size = np.abs(g_row * h * np.exp(lam * truth)).sum() + np.abs(g_hat).sum()
+    assert abs(a + tau - truth) <= 1e-13 * size / slope + 1e-22
+    assert np.allclose(h_tau, h * np.exp(lam * (a + tau)), rtol=1e-12)
+
+
 _COMPILED_RUN = """
 import hashlib, sys
 import numpy as np
