@@ -177,14 +177,21 @@ def reduce_model(mass, stiffness: tuple, damping: tuple, load, switch_vector: np
 
 @dataclass(frozen=True, eq=False)
 class StateSpace:
-    """Both states in their eigencoordinates, with their periodic particular solutions."""
+    """Both states in their eigencoordinates, with their periodic particular solutions.
 
-    lam: np.ndarray  # (2, 2r) eigenvalues
-    g_row: np.ndarray  # (2, 2r) g in eigencoordinates
-    out_rows: np.ndarray  # (2, n_out, 2r)
-    transfer: np.ndarray  # (2, 2r, 2r): eigencoordinates of s → of 1 − s
-    jump_hat: np.ndarray  # (2, N+1, 2r): y(t) = Σ_n J_n e^{iΩ_n t} = V_{1−s}⁻¹ Σ_n Δẑ_n e^{iΩ_n t}
-    partner: np.ndarray  # (2, 2r): index of each eigenvalue's conjugate in the state's own list
+    A real state z = V h has h_p(j) = conj(h_j) for each conjugate pair of eigenvalues, so only
+    one of each pair is carried (Im λ > 0, and the real eigenvalues): m ≈ r coordinates per state
+    instead of 2r, padded with inert ones (h ≡ 0) to the larger state's count. A real output is then
+    y = Re Σ_j w_j c_j h_j with w_j = 2 for a pair, 1 for a real eigenvalue.
+    """
+
+    lam: np.ndarray  # (2, m) eigenvalues carried (padding: −1)
+    g_row: np.ndarray  # (2, m) w_j × g in eigencoordinates
+    out_rows: np.ndarray  # (2, n_out, m) w_j × output rows
+    line_rows: np.ndarray  # (2, n_out, m) output rows without w_j (the line integrals, _finish_lines)
+    pair: np.ndarray  # (2, m) 1 where the coordinate stands for a conjugate pair, else 0
+    transfer: np.ndarray  # (2, 2m, 2m) real: [Re h; Im h] of s → of 1 − s
+    jump: np.ndarray  # (2, 2m, 2(N+1)) real: [Re; Im] of the jump = this × [cos nΩ₁t; sin nΩ₁t]
     g_hat: np.ndarray  # (2, N+1) particular g (n = 0 static)
     out_hat: np.ndarray  # (2, n_out, N+1) particular outputs incl. the rigid-body part
     omega_half: float  # Ω_1 = ω/2
@@ -195,6 +202,22 @@ def _output_matrix(n_dof: int, output_dofs: dict) -> tuple[np.ndarray, list[tupl
     dofs = [output_dofs["torsion"], output_dofs["axial"], output_dofs["bending_y"], output_dofs["bending_z"]]
     spec = [(0, 2), (1, 2), (2, 0), (2, 1), (2, 2), (3, 0), (3, 1), (3, 2)]
     return np.array(dofs), spec
+
+
+def _conjugate_pairs(ev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices carried (one of each conjugate pair, Im > 0, and every real eigenvalue) and, for
+    each index of ``ev``, its conjugate partner's (itself for a real one).
+
+    LAPACK's real eigensolver returns each pair consecutively, Im > 0 first, as exact conjugates
+    (eigenvectors too): that is what makes h_p(j) = conj(h_j) exact for a real state."""
+    partner = np.arange(ev.size)
+    first = np.flatnonzero(ev.imag > 0.0)
+    if first.size and (first[-1] + 1 >= ev.size or np.any(ev[first + 1] != np.conj(ev[first]))):
+        from .errors import SolverError
+
+        raise SolverError("fast solver: the eigenvalues of a reduced crack state are not in conjugate pairs")
+    partner[first], partner[first + 1] = first + 1, first
+    return np.flatnonzero(ev.imag >= 0.0), partner
 
 
 def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -> StateSpace:
@@ -265,17 +288,54 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         cr = phi_r[sel]
         for i, (row, order) in enumerate(spec):
             out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
-    # The jump at a switch is V_new⁻¹ Re Σ Δẑ_n e^{iΩ_n t}; V⁻¹'s rows come in conjugate pairs, so
-    # with y = V_new⁻¹ Σ Δẑ_n e^{iΩ_n t}, that is ½(y_j + conj(y_partner(j))): one series.
-    if switch_vector is None:  # one state: carrying it over is the identity, and nothing jumps
-        transfer = np.broadcast_to(np.eye(2 * r, dtype=complex), (2, 2 * r, 2 * r)).copy()
-        jump_hat = np.zeros((2, n_h + 1, 2 * r), complex)
-    else:
-        transfer = np.array([vinv_all[1 - s] @ vec_all[s] for s in (CLOSED, OPEN)])
-        jump_hat = np.array([(vinv_all[1 - s] @ (z_hat[s] - z_hat[1 - s])).T for s in (CLOSED, OPEN)])
-    partner = np.array([np.argmin(np.abs(ev[None, :] - np.conj(ev)[:, None]), axis=1) for ev in lam])
-    return StateSpace(np.array(lam), np.array(g_row), np.array(out_rows), transfer, jump_hat, partner,
-                      g_hat, out_hat, omega_half)
+    # The coordinates carried, padded to one count m for both states.
+    kept, partner = zip(*(_conjugate_pairs(ev) for ev in lam))
+    m = max(k.size for k in kept)
+    n_out = len(spec)
+    lam_h = np.full((2, m), -1.0 + 0j)
+    g_h = np.zeros((2, m), complex)
+    rows_h = np.zeros((2, n_out, m), complex)
+    line_h = np.zeros((2, n_out, m), complex)
+    pair = np.zeros((2, m))
+    for s in (CLOSED, OPEN):
+        k = kept[s]
+        is_pair = lam[s][k].imag > 0.0
+        weight = np.where(is_pair, 2.0, 1.0)
+        lam_h[s, : k.size] = lam[s][k]
+        g_h[s, : k.size] = weight * g_row[s][k]
+        rows_h[s, :, : k.size] = weight * out_rows[s][:, k]
+        line_h[s, :, : k.size] = out_rows[s][:, k]
+        pair[s, : k.size] = is_pair
+    # A switch s → 1 − s carries z over (h' = V'⁻¹ V h: over every index j of the full list,
+    # h_j = conj(h_partner(j)), so in the carried ones h' = P Re h + Q Im h) and adds the jump of
+    # the particular solution, V'⁻¹ Re Σ_n Δẑ_n e^{iΩ_n t} = Σ_n A_n cos nΩ₁t + B_n sin nΩ₁t.
+    transfer = np.zeros((2, 2 * m, 2 * m))
+    jump = np.zeros((2, 2 * m, 2 * (n_h + 1)))
+    for s in (CLOSED, OPEN):
+        new = 1 - s
+        k_old, k_new = kept[s], kept[new]
+        if switch_vector is None:  # one state: carrying it over is the identity, and nothing jumps
+            transfer[s] = np.eye(2 * m)
+            continue
+        t_full = vinv_all[new] @ vec_all[s]  # (2r, 2r)
+        rows_t = t_full[k_new]
+        mate = rows_t[:, partner[s][k_old]]
+        old_pair = (lam[s][k_old].imag > 0.0)[None, :]
+        p_mat = rows_t[:, k_old] + np.where(old_pair, mate, 0.0)
+        q_mat = np.where(old_pair, 1j * (rows_t[:, k_old] - mate), 0.0)  # a real h has Im h = 0
+        d_full = (vinv_all[new] @ (z_hat[s] - z_hat[new])).T  # (N+1, 2r) in the new coordinates
+        d_mate = np.conj(d_full[:, partner[new][k_new]])
+        a_mat = 0.5 * (d_full[:, k_new] + d_mate)  # (N+1, m_new)
+        b_mat = 0.5j * (d_full[:, k_new] - d_mate)
+        real_new = (lam[new][k_new].imag == 0.0)[:, None]  # their h stays real: Im rows exactly 0
+        n1, n0, nh = k_new.size, k_old.size, n_h + 1
+        transfer[s, :n1, :n0], transfer[s, :n1, m: m + n0] = p_mat.real, q_mat.real
+        transfer[s, m: m + n1, :n0] = np.where(real_new, 0.0, p_mat.imag)
+        transfer[s, m: m + n1, m: m + n0] = np.where(real_new, 0.0, q_mat.imag)
+        jump[s, :n1, :nh], jump[s, :n1, nh:] = a_mat.T.real, b_mat.T.real
+        jump[s, m: m + n1, :nh] = np.where(real_new, 0.0, a_mat.T.imag)
+        jump[s, m: m + n1, nh:] = np.where(real_new, 0.0, b_mat.T.imag)
+    return StateSpace(lam_h, g_h, rows_h, line_h, pair, transfer, jump, g_hat, out_hat, omega_half)
 
 
 def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:
@@ -311,19 +371,25 @@ def _series(coef, omega_half, t):
 
 
 @njit(cache=True)
-def _jump(coef, partner, omega_half, t, powers, out):
-    """out_j = ½(y_j + conj(y_partner(j))), y = Σ_n coef[n, :] e^{iΩ_n t} (see StateSpace.jump_hat).
+def _carry(transfer, jump, h, omega_half, t, x, cs, out):
+    """out = the departure in the other state just after a switch at t (StateSpace.transfer, .jump).
 
-    The phasors e^{iΩ_n t} by recurrence, then one BLAS vector–matrix product: this series is the
-    largest cost of a switch while settling (N+1 harmonics × 2r eigencoordinates)."""
+    Real arithmetic on [Re h; Im h] and [cos nΩ₁t; sin nΩ₁t] (phasors by recurrence): two BLAS
+    matrix–vector products, the largest cost of a switch while settling."""
+    m = h.size
+    for j in range(m):
+        x[j] = h[j].real
+        x[m + j] = h[j].imag
+    nh = cs.size // 2
     z = complex(math.cos(omega_half * t), math.sin(omega_half * t))
     p = complex(1.0, 0.0)
-    for n in range(powers.size):
-        powers[n] = p
+    for n in range(nh):
+        cs[n] = p.real
+        cs[nh + n] = p.imag
         p *= z
-    y = np.dot(powers, coef)
-    for j in range(out.size):
-        out[j] = 0.5 * (y[j] + y[partner[j]].conjugate())
+    y = np.dot(transfer, x) + np.dot(jump, cs)
+    for j in range(m):
+        out[j] = complex(y[j], y[m + j])
 
 
 @njit(cache=True)
@@ -415,7 +481,7 @@ def _locate(h, h_end, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1, h_t
 
     ``h`` and ``h_end`` are the departures at t0 and t0 + dt (same state). The start is the first
     root of the quintic matching g, ġ, g̈ at both ends (those cost no exponential; each Newton
-    step costs 2r), and the iteration stops at g's rounding-error level: without it, the steps
+    step costs m), and the iteration stops at g's rounding-error level: without it, the steps
     after convergence chase rounding noise (bisecting) for ~10 more evaluations a switch.
     h_tau is left holding the departure at t0 + τ (each Newton step evaluates it anyway)."""
     lo, hi = 0.0, dt
@@ -458,21 +524,25 @@ EVENT_BLOCK = 256  # boundary terms held per state before one matrix product add
 
 @njit(cache=True)
 def _flush_boundary_terms(acc, ev_h, ev_sign, ev_t, count, omega_half):
-    """acc[j, k] += Σ_e sign_e · h_ej e^{−iΩ_k t_e} over the first ``count`` held events.
+    """acc[j, k] += Σ_e sign_e · h_ej e^{−iΩ_k t_e}, acc[j, K + k] the same with e^{+iΩ_k t_e},
+    over the first ``count`` held events (acc is (m, 2K)).
 
-    Over an interval in state s, ∫ e^{λ(t−ta)} e^{−iΩt} dt · h_a = (h_b e^{−iΩ t_b} − h_a e^{−iΩ t_a})
-    / (λ − iΩ): the boundary terms (an interval's end +, its start −) add up per state and are
-    divided once per cycle (_finish_lines). Held in blocks and added as one product (BLAS): a
-    chattering web has thousands of them per cycle, each 2r × K.
+    Over an interval in state s, ∫ e^{λ(t−ta)} e^{∓iΩt} dt · h_a = (h_b e^{∓iΩ t_b} − h_a e^{∓iΩ t_a})
+    / (λ ∓ iΩ): the boundary terms (an interval's end +, its start −) add up per state and are
+    divided once per cycle (_finish_lines; the + half serves the conjugate partners not carried).
+    Held in blocks and added as one product (BLAS): a chattering web has thousands of them per
+    cycle, each m × 2K.
     """
     if count == 0:
         return
-    phasors = np.empty((count, acc.shape[1]), np.complex128)
+    n_k = acc.shape[1] // 2
+    phasors = np.empty((count, 2 * n_k), np.complex128)
     for e in range(count):
         r = complex(math.cos(omega_half * ev_t[e]), -math.sin(omega_half * ev_t[e]))
         p = complex(ev_sign[e], 0.0)
-        for k in range(acc.shape[1]):
+        for k in range(n_k):
             phasors[e, k] = p
+            phasors[e, n_k + k] = p.conjugate()
             p *= r
     acc += np.dot(ev_h[:count].T, phasors)
 
@@ -511,20 +581,20 @@ def _open_set_terms(s_open, ta, tb, omega_half, n_h):
 
 @njit(cache=True)
 def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_hat, transfer,
-                  jump_hat, partner, out_rows, out_grid, out_hat, omega_half, eps, switching, record_every,
+                  jump, out_rows, out_grid, out_hat, omega_half, eps, switching, record_every,
                   out_buf, want_lines, bounds, s_open, switch_times, max_switches):
     """One engine cycle of k_steps grid steps from t_start (a cycle boundary).
 
     ``h`` (departure from state ``state``'s periodic solution, eigencoordinates) is updated in
     place. Every ``record_every``-th grid point's outputs go to out_buf[:, k // record_every]
     (record_every = 0: none); with ``want_lines`` the interval boundary terms (per state, ``bounds``
-    (2, 2r, K)) and the open set's ∫ e^{imΩ₁t} dt (``s_open``) accumulate for _finish_lines.
+    (2, m, 2K)) and the open set's ∫ e^{imΩ₁t} dt (``s_open``) accumulate for _finish_lines.
     Returns (state, switches, which are written to switch_times).
     """
     n = h.size
     work = np.empty(n, np.complex128)
-    jump = np.empty(n, np.complex128)
-    powers = np.empty(jump_hat.shape[1], np.complex128)
+    x_real = np.empty(2 * n)
+    cs = np.empty(jump.shape[2])
     t_int = t_start  # start of the current interval (between switches)
     n_h = out_hat.shape[2] - 1
     block = EVENT_BLOCK if want_lines else 1
@@ -584,8 +654,7 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
                 _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, work, ts, omega_half, 1.0)
                 if state == 1:
                     _open_set_terms(s_open, t_int, ts, omega_half, n_h)
-            _jump(jump_hat[state], partner[state], omega_half, ts, powers, jump)
-            h0[:] = np.dot(transfer[state], work) + jump  # physical state continuous (BLAS)
+            _carry(transfer[state], jump[state], work, omega_half, ts, x_real, cs, h0)  # z continuous
             state = 1 - state
             t_int = ts
             if want_lines:  # and one in the new state starts
@@ -628,15 +697,20 @@ def _channel_signals(buf: np.ndarray, omega: float, times: np.ndarray) -> dict[s
 def _finish_lines(ss: StateSpace, bounds: np.ndarray, s_open: np.ndarray, cycle_s: float) -> np.ndarray:
     """Line coefficients c_k = (1/T)∫_cycle y e^{−iΩ_k t} dt of every OUTPUT_ROWS entry, exactly.
 
-    Homogeneous part: Σ_s Σ_j c_sj (boundary terms)_sjk / (λ_sj − iΩ_k) — the conjugate half of
-    Re(·) equals the direct half because h, c and λ come in conjugate pairs. Particular part: the
-    closed state's periodic solution over the whole cycle, plus (open − closed) over the open set.
+    Homogeneous part: y = Σ_j c_j h_j over the full eigenvalue list (real, since the list is closed
+    under conjugation), so Σ_s Σ_carried c_sj (boundary terms)_sjk / (λ_sj − iΩ_k) plus, for each
+    pair's partner not carried, the conjugate of c_sj (boundary terms with e^{+iΩ_k t})_sjk /
+    (λ_sj + iΩ_k). Particular part: the closed state's periodic solution over the whole cycle,
+    plus (open − closed) over the open set.
     """
-    n_lines = bounds.shape[2]
+    n_lines = bounds.shape[2] // 2
     omega_k = ss.omega_half * np.arange(n_lines)
     lines = np.zeros((ss.out_rows.shape[1], n_lines), complex)
     for s in (CLOSED, OPEN):
-        lines += ss.out_rows[s] @ (bounds[s] / (ss.lam[s][:, None] - 1j * omega_k[None, :]))
+        lam = ss.lam[s][:, None]
+        direct = bounds[s][:, :n_lines] / (lam - 1j * omega_k[None, :])
+        mirror = bounds[s][:, n_lines:] / (lam + 1j * omega_k[None, :])
+        lines += ss.line_rows[s] @ direct + np.conj((ss.line_rows[s] * ss.pair[s][None, :]) @ mirror)
     n_h = ss.out_hat.shape[2] - 1
     closed = np.zeros_like(lines)
     top = min(n_h, n_lines - 1)
@@ -759,8 +833,8 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     h = np.zeros(ss.lam.shape[1], complex)  # start on the closed state's periodic solution
     state = CLOSED
     if switching and g_grid[0, 0] > eps:  # open from the start: carry the state over at t = 0
-        y = ss.jump_hat[CLOSED].sum(axis=0)
-        h = 0.5 * (y + np.conj(y[ss.partner[CLOSED]]))
+        y = ss.jump[CLOSED][:, : ss.g_hat.shape[1]].sum(axis=1)  # the jump at t = 0 (cos = 1, sin = 0)
+        h = y[: ss.lam.shape[1]] + 1j * y[ss.lam.shape[1]:]
         state = OPEN
     n_out = len(OUTPUT_ROWS)
     n_lines = band + 3  # k ≤ band + 2: the fixed frame shifts lines by ±2
@@ -790,7 +864,7 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     while used < fast.max_cycles - 1:  # settle: coarse samples, compared cycle to cycle (§7)
         buf = np.empty((n_out, n_coarse))
         state, n_sw = advance_cycle(state, h, used * cycle_s, dt, k_steps, ss.lam, expo, ss.g_row,
-                                    g_grid, ss.g_hat, ss.transfer, ss.jump_hat, ss.partner, ss.out_rows, out_grid,
+                                    g_grid, ss.g_hat, ss.transfer, ss.jump, ss.out_rows, out_grid,
                                     ss.out_hat, ss.omega_half, eps, switching, record_every, buf, False,
                                     no_bounds, no_open, sw_buf, max_sw)
         _check_switches(n_sw, used * cycle_s)
@@ -806,12 +880,12 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
         previous = buf
     # The analysed cycle: the exact line integrals (no aliasing) and the signal samples.
     buf = np.empty((n_out, n_sig))
-    bounds = np.zeros((2, n_state, n_lines), complex)
+    bounds = np.zeros((2, n_state, 2 * n_lines), complex)
     n_h = ss.out_hat.shape[2] - 1
     s_open = np.zeros(2 * n_h + n_lines, complex)
     t0 = used * cycle_s
     state, n_sw = advance_cycle(state, h, t0, dt, k_steps, ss.lam, expo, ss.g_row, g_grid, ss.g_hat,
-                                ss.transfer, ss.jump_hat, ss.partner, ss.out_rows, out_grid, ss.out_hat, ss.omega_half,
+                                ss.transfer, ss.jump, ss.out_rows, out_grid, ss.out_hat, ss.omega_half,
                                 eps, switching, every, buf, True, bounds, s_open, sw_buf, max_sw)
     _check_switches(n_sw, t0)
     switch_times.extend(sw_buf[: min(n_sw, max_sw)])

@@ -60,15 +60,18 @@ def test_linear_run_equals_the_frequency_domain_steady_state(files):
     assert fast.steady and fast.cycles_simulated <= 3  # it starts on the periodic solution
 
 
-def _bilinear_system():
-    """Three masses on springs; the middle spring softens when g·u = u₂ − u₁ > 0 (open)."""
+def _bilinear_system(dashpot: float = 0.0):
+    """Three masses on springs; the middle spring softens when g·u = u₂ − u₁ > 0 (open).
+
+    ``dashpot`` (N s/m, mass 3 to ground) makes damping non-proportional; 1,500 overdamps a mode,
+    so each state has real eigenvalues beside its conjugate pairs."""
     m = np.diag([1.0, 1.5, 1.0])
     k_closed = np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]]) * 4.0e4
     soft = 0.6 * 4.0e4
     k_open = k_closed.copy()
     k_open[np.ix_([0, 1], [0, 1])] -= soft * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    d = 2e-4 * k_closed + 3.0 * m
-    d_open = 2e-4 * k_open + 3.0 * m
+    d = 2e-4 * k_closed + 3.0 * m + np.diag([0.0, 0.0, dashpot])
+    d_open = 2e-4 * k_open + 3.0 * m + np.diag([0.0, 0.0, dashpot])
     g = np.array([-1.0, 1.0, 0.0])
     omega = 2 * math.pi * 3.0  # half-order 1 = 1.5 Hz: cycle 2/3 s
     coef = np.zeros((3, 6), complex)
@@ -77,8 +80,13 @@ def _bilinear_system():
     return m, (k_closed, k_open), (d, d_open), load, g
 
 
-def test_bilinear_three_mass_system_against_scipy_event_integration():
-    m, (ka, kb), (da, db), load, g = _bilinear_system()
+@pytest.mark.parametrize("dashpot", [0.0, 1500.0])
+def test_bilinear_three_mass_system_against_scipy_event_integration(dashpot):
+    m, (ka, kb), (da, db), load, g = _bilinear_system(dashpot)
+    if dashpot:  # the fast solver carries one coordinate per conjugate pair and each real eigenvalue
+        for k, d in ((ka, da), (kb, db)):
+            a = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(m, k), -np.linalg.solve(m, d)]])
+            assert np.sum(np.abs(np.linalg.eigvals(a).imag) < 1e-9) >= 2
     cycle = 4 * math.pi / load.omega_rad_s
     outputs = {"torsion": 0, "axial": 1, "bending_y": 2, "bending_z": 1}
     fast = breathing_steady_state(sp.csr_matrix(m), (sp.csr_matrix(ka), sp.csr_matrix(kb)),
@@ -211,7 +219,8 @@ def test_closed_lines_are_the_healthy_twin(files):
 
 def test_blocked_boundary_terms_equal_the_direct_sum():
     # The analysed cycle holds boundary terms in blocks and adds each block by one matrix product
-    # (simulate.fast._boundary_term); the slow form is Σ_e sign_e h_e e^{−iΩ_k t_e}, term by term.
+    # (simulate.fast._boundary_term); the slow form is Σ_e sign_e h_e e^{∓iΩ_k t_e}, term by term
+    # (columns k < K with e^{−iΩ_k t}, K + k with e^{+iΩ_k t}: the partners not carried).
     from simulate import fast
 
     rng = np.random.default_rng(3)
@@ -221,7 +230,7 @@ def test_blocked_boundary_terms_equal_the_direct_sum():
     h = rng.standard_normal((events, n)) + 1j * rng.standard_normal((events, n))
     t = np.sort(rng.random(events)) * 0.08
     sign = np.where(rng.random(events) < 0.5, -1.0, 1.0)
-    bounds = np.zeros((2, n, k), complex)
+    bounds = np.zeros((2, n, 2 * k), complex)
     ev_h = np.empty((2, fast.EVENT_BLOCK, n), complex)
     ev_sign, ev_t = np.empty((2, fast.EVENT_BLOCK)), np.empty((2, fast.EVENT_BLOCK))
     counts = np.zeros(2, np.int64)
@@ -232,8 +241,9 @@ def test_blocked_boundary_terms_equal_the_direct_sum():
     phasor = np.exp(-1j * omega_half * np.outer(t, np.arange(k)))  # (events, k)
     for s in range(2):
         m = states == s
-        direct = np.einsum("e,ej,ek->jk", sign[m], h[m], phasor[m])
-        assert np.allclose(bounds[s], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
+        for half, ph in ((slice(0, k), phasor), (slice(k, 2 * k), np.conj(phasor))):
+            direct = np.einsum("e,ej,ek->jk", sign[m], h[m], ph[m])
+            assert np.allclose(bounds[s][:, half], direct, rtol=1e-12, atol=1e-12 * np.abs(direct).max())
 
 
 def test_quintic_hermite_start_reproduces_quintics_and_finds_the_first_root():
