@@ -370,33 +370,31 @@ def crack_flexibility_exact(width_m: float, thickness_m: float, depth_ratio: flo
     z_all = sf * (h / 2 - np.outer(aq, np.sin(_TH)) * c)
     txy_mx, txz_mx = (t.reshape(yq.size, aq.size, _TH.size)
                       for t in torsion_stresses_grid(yq, z_all.ravel(), w, h))
-    for i, (a, wa) in enumerate(zip(aq, aw)):
-        s = a * c / h
-        f1, f2, fii, fiii = (float(CORRECTIONS[k](s)) for k in ("1", "2", "II", "III"))
-        z = z_all[i]  # through-depth position of the kernel's nodes
-        yy = yq[:, None] * np.ones_like(z)[None, :]
-        zz = np.ones_like(yq)[:, None] * z[None, :]
-        txy, txz = np.zeros((2, 6) + yy.shape)
-        txy[FY] = 1.5 / area * (1 - (2 * yy / w) ** 2)
-        txz[FZ] = 1.5 / area * (1 - (2 * zz / h) ** 2)
-        txy[MX], txz[MX] = txy_mx[:, i], txz_mx[:, i]
-        root = math.sqrt(math.pi * a)
-
-        def kernel(p, f_strip):  # K/√(πa) per unit load, (6, n_width)
-            return f_strip * (2 / math.pi) * np.tensordot(p, _TW, ([-1], [0]))
-
-        k = [kernel(2 * sigma * c * s_ * txz, f1) * root,
-             kernel((c * c - s_ * s_) * txz, fii) * root,
-             kernel(c * txy, fiii) * root]
-        # §3.5 kernels for the σ_xx loads, evaluated at this depth.
-        k[0][FX] = c * c / area * f1 * root
-        k[0][MY] = 6 * c * c * sf / (w * h * h) * f2 * root
-        k[0][MZ] = -c * c * yq / iz * f1 * root
-        k[1][FX] = -sigma * c * s_ / area * fii * root
-        k[1][MY] = -6 * sigma * c * s_ * sf / (w * h * h) * fii * root
-        k[1][MZ] = sigma * c * s_ * yq / iz * fii * root
-        for mode_k, weight in zip(k, (1.0, 1.0, m3 * kappa3)):
-            flex += 2.0 / e_prime * weight * wa * np.einsum("ky,ly,y->kl", mode_k, mode_k, yw)
+    # Every depth node at once (axes: depth i, load k, width y, kernel node θ).
+    s = aq * c / h
+    f1, f2, fii, fiii = (np.asarray(CORRECTIONS[key](s), float) for key in ("1", "2", "II", "III"))
+    root = np.sqrt(math.pi * aq)
+    # (2/π)∫₀^{π/2} p(a sin θ) dθ of each traction profile, per unit load, (n_depth, 6, n_width).
+    theta_mean = 2 / math.pi * _TW
+    p_xy = np.zeros((aq.size, 6, yq.size))
+    p_xz = np.zeros((aq.size, 6, yq.size))
+    p_xy[:, FY] = 1.5 / area * (1 - (2 * yq / w) ** 2) * theta_mean.sum()  # uniform through the depth
+    p_xz[:, FZ] = (1.5 / area * (1 - (2 * z_all / h) ** 2)) @ theta_mean[:, None]  # uniform across
+    p_xy[:, MX] = (txy_mx @ theta_mean).T
+    p_xz[:, MX] = (txz_mx @ theta_mean).T
+    scale = root[:, None, None]
+    k = [2 * sigma * c * s_ * p_xz * (f1[:, None, None] * scale),
+         (c * c - s_ * s_) * p_xz * (fii[:, None, None] * scale),
+         c * p_xy * (fiii[:, None, None] * scale)]
+    # §3.5 kernels for the σ_xx loads, evaluated at each depth.
+    k[0][:, FX] = (c * c / area * f1 * root)[:, None]
+    k[0][:, MY] = (6 * c * c * sf / (w * h * h) * f2 * root)[:, None]
+    k[0][:, MZ] = -c * c * np.outer(f1 * root, yq) / iz
+    k[1][:, FX] = (-sigma * c * s_ / area * fii * root)[:, None]
+    k[1][:, MY] = (-6 * sigma * c * s_ * sf / (w * h * h) * fii * root)[:, None]
+    k[1][:, MZ] = sigma * c * s_ * np.outer(fii * root, yq) / iz
+    for mode_k, weight in zip(k, (1.0, 1.0, m3 * kappa3)):
+        flex += 2.0 / e_prime * weight * np.einsum("i,iky,ily,y->kl", aw, mode_k, mode_k, yw)
     return 0.5 * (flex + flex.T)
 
 

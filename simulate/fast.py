@@ -232,10 +232,10 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
     g_q = psi.T @ switch_vector if switch_vector is not None else np.zeros(r)
     sel, spec = _output_matrix(psi.shape[0], output_dofs)
     c_q = psi[sel]  # (4, r)
-    lam, g_row, out_rows, z_hat, vinv_all, vec_all = [], [], [], [], [], []
+    lam, g_row, out_rows, w_hat, vinv_all, vec_all, out_hat_rows = [], [], [], [], [], [], []
     for s in (CLOSED, OPEN):
         if s == OPEN and switch_vector is None:  # linear run: the open state is the closed one
-            for values in (lam, vinv_all, vec_all, z_hat, g_row, out_rows):
+            for values in (lam, vinv_all, vec_all, w_hat, g_row, out_rows, out_hat_rows):
                 values.append(values[0])
             break
         a = np.block([[np.zeros((r, r)), np.eye(r)], [-reduced.stiffness[s], -reduced.damping[s]]])
@@ -252,9 +252,9 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         lam.append(ev)
         vinv_all.append(vinv)
         vec_all.append(vec)
-        z_hat.append(vec @ wh)  # (2r, N+1) physical reduced state harmonics
+        w_hat.append(wh)  # (2r, N+1): the physical state's harmonics are V ŵ (never formed)
         g_row.append(g_q @ vec[:r])
-        rows = []
+        rows, hat_rows = [], []
         for row, order in spec:
             c = c_q[row]
             if order == 0:
@@ -263,18 +263,18 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
                 rows.append(c @ vec[r:])
             else:  # q̈ = (A z)_lower + f: homogeneous part V Λ, forced part added in out_hat
                 rows.append(c @ (vec[r:] * ev[None, :]))
+            hat_rows.append(c @ vec[:r] if order == 0 else c @ vec[r:])
         out_rows.append(np.array(rows))
-    # Particular outputs: from the state harmonics, with acceleration (iΩ)² q̂ (exact).
+        out_hat_rows.append(np.array(hat_rows))
+    # Particular outputs: from the state harmonics, with acceleration (iΩ)² q̂ = iΩ v̂ (exact).
     out_hat = np.zeros((2, len(spec), n_h + 1), complex)
     g_hat = np.zeros((2, n_h + 1), complex)
     for s in (CLOSED, OPEN):
-        q_hat, v_hat = z_hat[s][:r], z_hat[s][r:]
-        for i, (row, order) in enumerate(spec):
-            x = c_q[row] @ (q_hat if order == 0 else v_hat)
+        out_hat[s] = out_hat_rows[s] @ w_hat[s]
+        for i, (_, order) in enumerate(spec):
             if order == 2:
-                x = c_q[row] @ (1j * big_omega[None, :] * v_hat)
-            out_hat[s, i] = x
-        g_hat[s] = g_q @ q_hat
+                out_hat[s, i] *= 1j * big_omega
+        g_hat[s] = g_row[s] @ w_hat[s]
     # Rigid-body part (the same in both states): q̈ + D_r q̇ = Φ_rᵀ F, periodic solution.
     if reduced.rigid.size:
         phi_r = reduced.rigid
@@ -323,7 +323,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         old_pair = (lam[s][k_old].imag > 0.0)[None, :]
         p_mat = rows_t[:, k_old] + np.where(old_pair, mate, 0.0)
         q_mat = np.where(old_pair, 1j * (rows_t[:, k_old] - mate), 0.0)  # a real h has Im h = 0
-        d_full = (vinv_all[new] @ (z_hat[s] - z_hat[new])).T  # (N+1, 2r) in the new coordinates
+        d_full = (t_full @ w_hat[s] - w_hat[new]).T  # V'⁻¹(V ŵ − V' ŵ'), (N+1, 2r), new coordinates
         d_mate = np.conj(d_full[:, partner[new][k_new]])
         a_mat = 0.5 * (d_full[:, k_new] + d_mate)  # (N+1, m_new)
         b_mat = 0.5j * (d_full[:, k_new] - d_mate)

@@ -252,6 +252,58 @@ def test_exact_tractions_flexibility_grows_with_depth():
     assert np.all(np.diff(diag, axis=0) > 0)
 
 
+def _exact_flexibility_depth_by_depth(w, h, depth_ratio, material, sf, sl, n_width=40, n_depth=24):
+    """The slow form of crack_flexibility_exact: one depth node at a time, the torsion field from the
+    pointwise series, each kernel K = F_M (2/π)∫p(a sin θ)dθ √(πa) assembled load by load."""
+    from simulate import crack as cr
+
+    phi = math.radians(45.0)
+    c, s_ = math.cos(phi), math.sin(phi)
+    sigma = sf * sl
+    e_prime, m3 = cr._effective_modulus(material, cr.CrackModelOptions())
+    kappa3 = inclined_mode3_factor(depth_ratio, 45.0)
+    area, iz, alpha = w * h, h * w**3 / 12, depth_ratio * h
+    yq, yw = np.polynomial.legendre.leggauss(n_width)
+    yq, yw = yq * w / 2, yw * w / 2
+    aq, aw = np.polynomial.legendre.leggauss(n_depth)
+    aq, aw = (aq + 1) * alpha / 2, aw * alpha / 2
+    flex = np.zeros((6, 6))
+    for a, wa in zip(aq, aw):
+        s = a * c / h
+        f = {key: float(cr.CORRECTIONS[key](s)) for key in ("1", "2", "II", "III")}
+        k = np.zeros((3, 6, n_width))
+        for iy, y in enumerate(yq):
+            z = sf * (h / 2 - a * np.sin(cr._TH) * c)
+            txy_t, txz_t = torsion_stresses(np.full(z.size, y), z, w, h)
+            txy = {FY: 1.5 / area * (1 - (2 * y / w) ** 2) * np.ones_like(z), MX: txy_t}
+            txz = {FZ: 1.5 / area * (1 - (2 * z / h) ** 2), MX: txz_t}
+            for load, prof in txz.items():
+                mean = 2 / math.pi * (prof @ cr._TW)
+                k[0, load, iy] = 2 * sigma * c * s_ * mean * f["1"]
+                k[1, load, iy] = (c * c - s_ * s_) * mean * f["II"]
+            for load, prof in txy.items():
+                k[2, load, iy] = c * (2 / math.pi * (prof @ cr._TW)) * f["III"]
+            k[0, FX, iy] = c * c / area * f["1"]
+            k[0, MY, iy] = 6 * c * c * sf / (w * h * h) * f["2"]
+            k[0, MZ, iy] = -c * c * y / iz * f["1"]
+            k[1, FX, iy] = -sigma * c * s_ / area * f["II"]
+            k[1, MY, iy] = -6 * sigma * c * s_ * sf / (w * h * h) * f["II"]
+            k[1, MZ, iy] = sigma * c * s_ * y / iz * f["II"]
+        k *= math.sqrt(math.pi * a)
+        for mode, weight in zip(k, (1.0, 1.0, m3 * kappa3)):
+            flex += 2.0 / e_prime * weight * wa * (mode * yw) @ mode.T
+    return 0.5 * (flex + flex.T)
+
+
+@pytest.mark.parametrize("depth,sf,sl", [(0.05, -1, 1), (0.3, 1, 1), (0.45, -1, -1)])
+def test_exact_tractions_flexibility_equals_its_depth_by_depth_form(depth, sf, sl):
+    from simulate.crack import crack_flexibility_exact
+
+    fast = crack_flexibility_exact(W, H, depth, STEEL, sf, sl)
+    slow = _exact_flexibility_depth_by_depth(W, H, depth, STEEL, sf, sl)
+    assert np.allclose(fast, slow, rtol=0, atol=1e-10 * np.abs(slow).max())
+
+
 @pytest.mark.parametrize("w,h", [(0.070, 0.041), (0.030, 0.050)])
 def test_separable_torsion_grid_equals_the_pointwise_series(w, h):
     y, z = np.linspace(-w / 2, w / 2, 13), np.linspace(-h / 2, h / 2, 11)
