@@ -397,7 +397,7 @@ def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau):
     """g and ġ at t0 + τ for the departure h given at t0; h_tau receives the departure there.
 
     Also returns Σ_j |Re| + |Im| of the modal terms, the scale of their rounding error: g is a
-    sum of 2r + N + 1 terms that cancel to a small g near a switch."""
+    sum of m + N + 1 terms that cancel to a small g near a switch."""
     gh = complex(0.0, 0.0)
     dh = complex(0.0, 0.0)
     size = 0.0
