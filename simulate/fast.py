@@ -188,8 +188,7 @@ class StateSpace:
     lam: np.ndarray  # (2, m) eigenvalues carried (padding: −1)
     g_row: np.ndarray  # (2, m) w_j × g in eigencoordinates
     out_rows: np.ndarray  # (2, n_out, m) w_j × output rows
-    line_rows: np.ndarray  # (2, n_out, m) output rows without w_j (the line integrals, _finish_lines)
-    pair: np.ndarray  # (2, m) 1 where the coordinate stands for a conjugate pair, else 0
+    pair: np.ndarray  # (2, m) 1 where the coordinate stands for a conjugate pair (w_j = 1 + pair_j)
     transfer: np.ndarray  # (2, 2m, 2m) real: [Re h; Im h] of s → of 1 − s
     jump: np.ndarray  # (2, 2m, 2(N+1)) real: [Re; Im] of the jump = this × [cos nΩ₁t; sin nΩ₁t]
     g_hat: np.ndarray  # (2, N+1) particular g (n = 0 static)
@@ -263,7 +262,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
                 rows.append(c @ vec[r:])
             else:  # q̈ = (A z)_lower + f: homogeneous part V Λ, forced part added in out_hat
                 rows.append(c @ (vec[r:] * ev[None, :]))
-            hat_rows.append(c @ vec[:r] if order == 0 else c @ vec[r:])
+            hat_rows.append(rows[-1] if order < 2 else c @ vec[r:])  # the forced part: iΩ v̂
         out_rows.append(np.array(rows))
         out_hat_rows.append(np.array(hat_rows))
     # Particular outputs: from the state harmonics, with acceleration (iΩ)² q̂ = iΩ v̂ (exact).
@@ -295,7 +294,6 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
     lam_h = np.full((2, m), -1.0 + 0j)
     g_h = np.zeros((2, m), complex)
     rows_h = np.zeros((2, n_out, m), complex)
-    line_h = np.zeros((2, n_out, m), complex)
     pair = np.zeros((2, m))
     for s in (CLOSED, OPEN):
         k = kept[s]
@@ -304,7 +302,6 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         lam_h[s, : k.size] = lam[s][k]
         g_h[s, : k.size] = weight * g_row[s][k]
         rows_h[s, :, : k.size] = weight * out_rows[s][:, k]
-        line_h[s, :, : k.size] = out_rows[s][:, k]
         pair[s, : k.size] = is_pair
     # A switch s → 1 − s carries z over (h' = V'⁻¹ V h: over every index j of the full list,
     # h_j = conj(h_partner(j)), so in the carried ones h' = P Re h + Q Im h) and adds the jump of
@@ -335,7 +332,7 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         jump[s, :n1, :nh], jump[s, :n1, nh:] = a_mat.T.real, b_mat.T.real
         jump[s, m: m + n1, :nh] = np.where(real_new, 0.0, a_mat.T.imag)
         jump[s, m: m + n1, nh:] = np.where(real_new, 0.0, b_mat.T.imag)
-    return StateSpace(lam_h, g_h, rows_h, line_h, pair, transfer, jump, g_hat, out_hat, omega_half)
+    return StateSpace(lam_h, g_h, rows_h, pair, transfer, jump, g_hat, out_hat, omega_half)
 
 
 def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:
@@ -710,7 +707,8 @@ def _finish_lines(ss: StateSpace, bounds: np.ndarray, s_open: np.ndarray, cycle_
         lam = ss.lam[s][:, None]
         direct = bounds[s][:, :n_lines] / (lam - 1j * omega_k[None, :])
         mirror = bounds[s][:, n_lines:] / (lam + 1j * omega_k[None, :])
-        lines += ss.line_rows[s] @ direct + np.conj((ss.line_rows[s] * ss.pair[s][None, :]) @ mirror)
+        rows = ss.out_rows[s] / (1.0 + ss.pair[s])[None, :]  # without w_j (exact: w_j is 1 or 2)
+        lines += rows @ direct + np.conj((rows * ss.pair[s][None, :]) @ mirror)
     n_h = ss.out_hat.shape[2] - 1
     closed = np.zeros_like(lines)
     top = min(n_h, n_lines - 1)
