@@ -17,7 +17,7 @@ import simulate.crack as cr
 from simulate.validation import BarCase, bar_beam_modes, first_of_each_kind
 
 NAMES = {"FX": cr.FX, "FY": cr.FY, "FZ": cr.FZ, "MX": cr.MX, "MY": cr.MY, "MZ": cr.MZ}
-SOLID = Path(__file__).resolve().parent / "solid_reference" / "validate_bar_default_mesh1.json"
+SOLID = Path(__file__).resolve().parent / "solid_reference" / "validate_bar_exact_mesh1.json"
 
 
 def ratios(options, scale=None) -> list[str]:

@@ -1,9 +1,10 @@
 """Crack signatures of the paper §7 setting with each crack-element form (issue 4, deliverable 4).
 
-Crack in element 16, 1500 rpm, 40 harmonics; R_c per channel for the default element (exact
-torsion/shear tractions with the inclined-crack mode-III factor), physics.md §3.3's linearized
-tractions, the paper-literal form and the "restrained" element (default + the FE strip and the
-3D strip-rotation restraint), and each form's change against the default. The fast solver
+Crack in element 16, 1500 rpm, 40 harmonics; R_c per channel for the default element
+("restrained" + the 3D solids' torsion compliance), the "exact" one (the strip model with exact
+torsion/shear tractions and the inclined-crack mode-III factor, the default until 2026-12-18),
+the "restrained" one (exact + the FE strip and the 3D strip-rotation restraint), physics.md
+§3.3's linearized tractions and the paper-literal form, and each form's change against the default. The fast solver
 runs them (it agrees with the reference, benchmarks/fast_vs_reference.py); ``--reference`` uses
 the reference solver (8 cycles, 6 discarded).
 
@@ -24,7 +25,7 @@ from simulate.spectra import CHANNELS
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 DEPTHS = (0.02, 0.1, 0.2, 0.4)
-MODELS = ("default", "linearized", "paper", "restrained")
+MODELS = ("default", "exact", "restrained", "linearized", "paper")
 
 
 def main():

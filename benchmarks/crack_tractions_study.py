@@ -32,7 +32,7 @@ from simulate.crack import FX, FY, FZ, MX, MY, MZ, correction_f1, correction_f2,
 from simulate.sections import st_venant_beta
 from simulate.validation import BarCase, bar_beam_modes, first_of_each_kind
 
-REFERENCE = Path(__file__).resolve().parent / "solid_reference" / "validate_bar_default_mesh1.json"
+REFERENCE = Path(__file__).resolve().parent / "solid_reference" / "validate_bar_exact_mesh1.json"
 ODD = np.arange(1, 400, 2.0)
 TH, TW = np.polynomial.legendre.leggauss(24)
 TH, TW = (TH + 1) * math.pi / 4, TW * math.pi / 4  # x = a sin θ on [0, π/2]

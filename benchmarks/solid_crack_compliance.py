@@ -37,9 +37,10 @@ LOADS = ("F_x", "M_x", "M_y", "M_z")
 C_BAR_INDEX = {"F_x": 0, "M_x": 3, "M_y": 4, "M_z": 5}  # crack-frame order (F_x, F_y, F_z, M_x, M_y, M_z)
 
 
-def _write_static(path: Path, coords, tets, material: Material, length_m: float, faces=()) -> None:
-    """C3D10 bar, clamped at x = 0, a rigid end plate at x = L loaded by one unit load per step;
-    the displacements of the end plate and of the nodes ``faces`` (the slot's faces) printed."""
+def _write_static(path: Path, coords, tets, material: Material, length_m: float, faces=(), loads=LOADS) -> None:
+    """C3D10 bar, clamped at x = 0, a rigid end plate at x = L loaded by one unit load per step
+    (``loads``, a subset of LOADS in order); the displacements of the end plate and of the nodes
+    ``faces`` (the slot's faces) printed."""
     used = np.unique(tets)
     n_max = int(coords.shape[0])
     ref, rot = n_max + 1, n_max + 2  # the plate's reference and rotation nodes (1-based)
@@ -65,7 +66,8 @@ def _write_static(path: Path, coords, tets, material: Material, length_m: float,
                 f"*SOLID SECTION, ELSET=SOLID, MATERIAL=STEEL\n"
                 f"*RIGID BODY, NSET=LOADED, REF NODE={ref}, ROT NODE={rot}\n"
                 "*BOUNDARY\nFIXED,1,3\n")
-        for node, dof in ((ref, 1), (rot, 1), (rot, 2), (rot, 3)):  # F_x, M_x, M_y, M_z
+        where = dict(zip(LOADS, ((ref, 1), (rot, 1), (rot, 2), (rot, 3))))  # F_x, M_x, M_y, M_z
+        for node, dof in (where[load] for load in loads):
             f.write(f"*STEP\n*STATIC\n*CLOAD, OP=NEW\n{node},{dof},1.0\n*NODE PRINT, NSET=PLATE\nU\n"
                     + ("*NODE PRINT, NSET=SLOT\nU\n" if len(faces) else "") + "*END STEP\n")
 
@@ -243,7 +245,7 @@ def main():
     pairs = [(i, j) for i in range(4) for j in range(i, 4)]
     depths = [float(d) for d in args.depths.split(",")]
     for angle in (float(a) for a in args.angles.split(",")):
-        models = ("default", "restrained", "linearized") if angle in (0.0, 45.0) else ("linearized",)
+        models = ("exact", "restrained", "default", "linearized") if angle in (0.0, 45.0) else ("linearized",)
         print(f"\nslant angle {angle:g}°: element C̄ ÷ solid C̄ (crack model {' | '.join(models)}); "
               "solid C̄ in m/N, rad/(N m), 1/N")
         print(f"{'a/h':>5} " + " ".join(f"{LOADS[i] + '·' + LOADS[j]:>24}" for i, j in pairs))
@@ -266,12 +268,12 @@ def main():
         edges = np.linspace(-0.035, 0.035, Y_BINS + 1)
         for load in ("M_x", "M_z", "F_x"):
             i = LOADS.index(load)
-            print(f"\n{angle:g}°, C̄ {load}·{load} by component (solid crack-face work | default element): "
+            print(f"\n{angle:g}°, C̄ {load}·{load} by component (solid crack-face work | exact element, free strips): "
                   "normal (mode I), along the front (III), across the front (II); then element ÷ solid "
                   f"per {70 / Y_BINS:g} mm of front, from the side y = −35 mm to the centre")
             for depth in depths:
                 sw = works[depth][i, i]
-                ew = element_along_front(depth, angle, "default", edges)[i, i]
+                ew = element_along_front(depth, angle, "exact", edges)[i, i]
                 comps = "  ".join(f"{name} {sw[c].sum():.2e} | {ew[c].sum():.2e}"
                                   for c, name in enumerate(("I", "III", "II")))
                 half = Y_BINS // 2

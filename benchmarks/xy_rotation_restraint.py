@@ -204,8 +204,8 @@ def main():
             print(f"{w * 1e3:g}x{h * 1e3:g}: c_side 3D {coarse:.4e} ({n1} nodes) → {fine:.4e} ({n2} nodes); "
                   f"Mindlin {side_compliance(w, h, 210e9, 0.3):.4e}, Kirchhoff "
                   f"{w * (1 - 0.09) / (210e9 * h**3 * math.sqrt(0.7 / 6)):.4e}")
-    for tag, (w, h, fname) in {"70x41": (0.070, 0.041, "validate_bar_default_mesh1.json"),
-                               "100x25": (0.100, 0.025, "validate_bar100x25_default_mesh1.json")}.items():
+    for tag, (w, h, fname) in {"70x41": (0.070, 0.041, "validate_bar_exact_mesh1.json"),
+                               "100x25": (0.100, 0.025, "validate_bar100x25_exact_mesh1.json")}.items():
         solid = json.load(open(Path(__file__).parent / "solid_reference" / fname))
         case = BarCase(width_m=w, thickness_m=h)
         base = first_of_each_kind(*bar_beam_modes(case, 0.0))

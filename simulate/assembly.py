@@ -13,7 +13,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .crack import CrackModelOptions, cracked_element_stiffness, max_depth_ratio, mouth_stress_row
+from .crack import CALIBRATED, CrackModelOptions, cracked_element_stiffness, depth_limit, mouth_stress_row
 from .elements import beam2_mass, timoshenko3_mass, timoshenko3_stiffness, to_global
 from .errors import InputError
 from .mesh import BeamElement, Mesh
@@ -53,7 +53,7 @@ class Crack:
 
     element: int
     depth_ratio: float
-    options: CrackModelOptions = CrackModelOptions()
+    options: CrackModelOptions = CALIBRATED  # the default crack model (simulate.crack.CRACK_MODELS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,10 +133,9 @@ def locate_crack(mesh: Mesh, crack: Crack) -> CrackSite:
     if section.shape != "rectangle":
         raise InputError(f"{field}: the crack element needs a rectangular web section, "
                          f"{element.section!r} is a {section.shape}")
-    limit = max_depth_ratio(crack.options.angle_deg)
+    limit, why = depth_limit(crack.options)
     if not (0.0 <= crack.depth_ratio <= limit):
-        raise InputError(f"crack depth_ratio = {crack.depth_ratio:g}: must be in [0, {limit:.4g}] "
-                         "(through-thickness depth ≤ 0.8 h, physics.md §3.5)")
+        raise InputError(f"crack depth_ratio = {crack.depth_ratio:g}: must be in [0, {limit:.4g}] ({why})")
     first, _, last = element.nodes
     for end, node in (("i", first), ("j", last)):
         neighbours = [e for e in mesh.elements if e is not element and node in (e.nodes[0], e.nodes[2])

@@ -18,11 +18,13 @@ from .errors import InputError, SolverError
 
 PROG = "crankcrack"
 # The names of simulate.crack.CRACK_MODELS (kept here so --help does not import scipy).
-CRACK_MODEL_NAMES = ("default", "linearized", "paper", "restrained")
-CRACK_MODEL_HELP = ("crack flexibility: 'default' = exact torsion/shear tractions on the crack (issue 4), "
-                    "'linearized' = physics.md §3.3 mouth tractions, 'paper' = §3.3 with the paper-literal "
-                    "options D6, D7, D10, 'restrained' = default + the crack's own plane-strain strip "
-                    "compliance + the 3D restraint of the strips' antisymmetric rotation (ν = 0.3 only)")
+CRACK_MODEL_NAMES = ("default", "exact", "restrained", "linearized", "paper")
+CRACK_MODEL_HELP = ("crack flexibility: 'exact' = the strip model with exact torsion/shear tractions on the "
+                    "crack (issue 4; the default until 2026-12-18), 'restrained' = exact + the crack's own "
+                    "plane-strain strip compliance + the 3D restraint of the strips' antisymmetric rotation, "
+                    "'default' = restrained + the torsion compliance of 3D solid bars (ν = 0.3, web "
+                    "width/thickness 1–4, a/h ≤ 0.6), 'linearized' = physics.md §3.3 mouth tractions, "
+                    "'paper' = §3.3 with the paper-literal options D6, D7, D10")
 CLOSED_ELEMENT_HELP = ("how the cracked web enters the mesh: 'paper' = the paper's 2-node element (D11: EB mass, "
                        "no rotary inertia, mid node dropped), 'intact' = the web's own 3-node element plus the "
                        "crack's stiffness change, so a closed crack is exactly the uncracked crankshaft")

@@ -34,6 +34,10 @@ FX, FY, FZ, MX, MY, MZ = range(6)
 class CrackModelOptions:
     """Choices of physics.md §9 that the crack element depends on (defaults first, paper second).
 
+    ``CrackModelOptions()`` is the free-strip element with exact tractions (EXACT); the default
+    crack model, CALIBRATED, adds the three solid-checked corrections (strip_inplane = "fe",
+    strip_rotation = "restrained", strip_torsion = "solid").
+
     plane         "strain" (D6: E' = E/(1−ν²)) or "stress" (E' = E)
     mode3         "exact" (m = (1+ν)E'/E, D6) or "paper" (m = 1+ν whatever E')
     shear_mode_i  "F1" (D7: normal crack-face traction) or "FII" (the paper's choice)
@@ -53,6 +57,9 @@ class CrackModelOptions:
                   (the antisymmetric pattern of strip rotations along the front, θ(y) ∝ y, is
                   resisted by the two half-bars with their 3D-elastic compliance,
                   ROTATION_RESTRAINT_*; exact tractions only)
+    strip_torsion  "strip" (M_x's kernels as the free strips give them) or "solid" (scaled depth by
+                  depth so that C̄_MxMx is the 3D solid's: R_T(a_r, w/h) from C3D10 bars,
+                  TORSION_SOLID_FACTORS_*, 0° or 45°, w/h in [1, 4], a_r ≤ 0.6; exact tractions only)
     closed_element  "paper" (D11: the web element becomes the paper's 2-node element with its EB
                   mass, no rotary inertia, mid node dropped — a depth-0 crack then moves the
                   spectrum as much as a 5% crack does, README) or "intact" (the cracked web keeps
@@ -71,18 +78,20 @@ class CrackModelOptions:
     closed_element: str = "paper"
     strip_inplane: str = "handbook"
     strip_rotation: str = "free"
+    strip_torsion: str = "strip"
 
     def __post_init__(self):
         choices = {"plane": ("strain", "stress"), "mode3": ("exact", "paper"),
                    "shear_mode_i": ("F1", "FII"), "indicator": ("rotation", "stress"),
                    "tractions": ("linearized", "exact"), "closed_element": ("intact", "paper"),
-                   "strip_inplane": ("handbook", "fe"), "strip_rotation": ("free", "restrained")}
+                   "strip_inplane": ("handbook", "fe"), "strip_rotation": ("free", "restrained"),
+                   "strip_torsion": ("strip", "solid")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"crack option {name} = {getattr(self, name)!r}: must be one of {allowed}")
         if not 0.0 <= self.angle_deg < 90.0:
             raise ValueError(f"crack option angle_deg = {self.angle_deg}: must be in [0, 90)")
-        for name, plain in (("strip_inplane", "handbook"), ("strip_rotation", "free")):
+        for name, plain in (("strip_inplane", "handbook"), ("strip_rotation", "free"), ("strip_torsion", "strip")):
             if getattr(self, name) != plain and self.tractions != "exact":
                 raise ValueError(f"crack option {name} = {getattr(self, name)!r}: needs tractions='exact'")
         if self.tractions == "exact" and self.angle_deg not in (0.0, 45.0):
@@ -99,8 +108,16 @@ LINEARIZED = CrackModelOptions(tractions="linearized")
 # The default element with the two strip corrections the solid's C̄ called for (issue 4, 2026-12-17):
 # the inclined crack's own in-plane strip compliance and the 3D restraint of the strip rotations.
 RESTRAINED = CrackModelOptions(strip_inplane="fe", strip_rotation="restrained")
-CRACK_MODELS = {"default": CrackModelOptions(), "linearized": LINEARIZED, "paper": PAPER_LITERAL,
-                "restrained": RESTRAINED}
+# The free-strip element with exact tractions: CrackModelOptions() itself, the default crack model
+# from issue 4's first solid check until 2026-12-18 (every dataset and classifier figure made
+# before then used it).
+EXACT = CrackModelOptions()
+# The restrained element with the torsion compliance taken from 3D solids as well (issue 4,
+# 2026-12-18): every entry of C̄ the bar's solid measures is within 4% of it (0° and 45°), and it
+# is the default crack model (Crack's default options, --crack-model default, model = "default").
+CALIBRATED = replace(RESTRAINED, strip_torsion="solid")
+CRACK_MODELS = {"default": CALIBRATED, "exact": EXACT, "restrained": RESTRAINED, "linearized": LINEARIZED,
+                "paper": PAPER_LITERAL}
 
 
 def crack_model_options(name: str, closed_element: str | None = None) -> CrackModelOptions:
@@ -114,6 +131,14 @@ def crack_model_options(name: str, closed_element: str | None = None) -> CrackMo
 def max_depth_ratio(angle_deg: float = 45.0) -> float:
     """Largest relative slant depth a_r = α/h with through-thickness depth ≤ 0.8 h (§3.5)."""
     return MAX_STRIP_DEPTH / math.cos(math.radians(angle_deg))
+
+
+def depth_limit(options: CrackModelOptions) -> tuple[float, str]:
+    """The largest a_r the element takes with ``options``, and why."""
+    limit, why = max_depth_ratio(options.angle_deg), "through-thickness depth ≤ 0.8 h, physics.md §3.5"
+    if options.strip_torsion == "solid" and TORSION_SOLID_DEPTHS[-1] < limit:
+        limit, why = float(TORSION_SOLID_DEPTHS[-1]), "strip_torsion = 'solid' is tabulated to a_r = 0.6"
+    return limit, why
 
 
 # ----------------------------------------------------------------------------- correction functions
@@ -372,6 +397,83 @@ def strip_rotation_compliance(width_m: float, thickness_m: float, material: Mate
     return f * width_m / (material.youngs_modulus_pa * thickness_m**3)
 
 
+# R_T(a_r; w/h) = C̄_MxMx of a 3D solid bar ÷ the strip model's (exact tractions, free strips): the
+# torque the crack sheds near the short sides comes back through the ligament of every strip, which
+# independent strips cannot see. C3D10 bars (gmsh + CalculiX, ν = 0.3, h = 41 mm, 0.3 mm slot, the
+# bar check's mesh), unit torque, cracked − intact on one mesh; rows w/h = TORSION_SOLID_RATIOS,
+# columns a_r = TORSION_SOLID_DEPTHS (regenerate with python benchmarks/torsion_crack_table.py).
+TORSION_SOLID_RATIOS = np.array([1.0, 1.5, 2.0, 3.0, 4.0])
+TORSION_SOLID_DEPTHS = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+TORSION_SOLID_FACTORS_45 = np.array([[1.2293, 1.1633, 1.1924, 1.2460, 1.2453, 1.1638, 1.0156],
+                                     [1.2216, 1.1470, 1.1525, 1.2005, 1.2388, 1.2308, 1.1559],
+                                     [1.2185, 1.1385, 1.1324, 1.1726, 1.2170, 1.2363, 1.2051],
+                                     [1.2172, 1.1323, 1.1154, 1.1447, 1.1850, 1.2173, 1.2205],
+                                     [1.2104, 1.1279, 1.1063, 1.1289, 1.1642, 1.1965, 1.2098]])
+TORSION_SOLID_FACTORS_0 = np.array([[1.1747, 1.1640, 1.2944, 1.4908, 1.7201, 1.9708, 2.2509],
+                                    [1.1664, 1.1343, 1.2028, 1.3421, 1.5287, 1.7604, 2.0423],
+                                    [1.1613, 1.1196, 1.1631, 1.2687, 1.4171, 1.6081, 1.8471],
+                                    [1.1578, 1.1082, 1.1283, 1.2006, 1.3046, 1.4394, 1.6102],
+                                    [1.1534, 1.1017, 1.1118, 1.1668, 1.2475, 1.3524, 1.4850]])
+
+
+def torsion_solid_spline(width_m: float, thickness_m: float, angle_deg: float):
+    """R_T over a_r for this section: PCHIP across w/h at each tabulated depth, then a monotone C¹
+    interpolant (PCHIP) over a_r, flat from a_r = 0 to the first depth."""
+    from scipy.interpolate import PchipInterpolator
+
+    ratio = width_m / thickness_m
+    lo, hi = TORSION_SOLID_RATIOS[0], TORSION_SOLID_RATIOS[-1]
+    if not lo <= ratio <= hi:
+        raise InputError(f"crack option strip_torsion = 'solid': section width/thickness {ratio:.3g} outside "
+                         f"the tabulated [{lo:g}, {hi:g}]")
+    at_ratio = _torsion_solid_across_ratios(angle_deg)(ratio)
+    return PchipInterpolator(np.r_[0.0, TORSION_SOLID_DEPTHS], np.r_[at_ratio[0], at_ratio], extrapolate=False)
+
+
+@lru_cache(maxsize=2)
+def _torsion_solid_across_ratios(angle_deg: float):
+    from scipy.interpolate import PchipInterpolator
+
+    if angle_deg == 45.0:
+        table = TORSION_SOLID_FACTORS_45
+    elif angle_deg == 0.0:
+        table = TORSION_SOLID_FACTORS_0
+    else:
+        raise ValueError(f"crack option angle_deg = {angle_deg}: the 3D torsion factors are tabulated for "
+                         "0° and 45°")
+    return PchipInterpolator(TORSION_SOLID_RATIOS, table, axis=0)
+
+
+@lru_cache(maxsize=4)
+def _gauss_running_integral(n: int) -> np.ndarray:
+    """Q (n×n): (Q f)_i = ∫₋₁^{x_i} p(t) dt, p the degree n−1 interpolant of f at the n Gauss nodes x."""
+    x, _ = _gauss_legendre(n)
+    vander = np.polynomial.legendre.legvander(x, n - 1)  # p = Σ c_k P_k, f = V c
+    integrals = np.column_stack([np.polynomial.legendre.legval(x, np.polynomial.legendre.legint(np.eye(n)[k], lbnd=-1))
+                                 for k in range(n)])
+    q = integrals @ np.linalg.inv(vander)
+    q.flags.writeable = False
+    return q
+
+
+def _solid_torsion_weights(k, mode_weights, aq, aw, yw, alpha, h, depth_ratio, width_m, angle_deg):
+    """s_T² at the depth nodes such that ∫₀^α s_T² G da = R_T(α) S(α) at every α ≤ the crack's,
+    G = dC̄_MxMx/da of the strip kernels ``k`` and S = ∫₀^a G (the same construction as
+    _fe_strip_weights: C̄ stays an integral of PSD increments, T3.4)."""
+    if depth_ratio > TORSION_SOLID_DEPTHS[-1] + 1e-12:
+        raise InputError(f"crack depth ratio {depth_ratio:g}: strip_torsion = 'solid' is tabulated to a_r = "
+                         f"{TORSION_SOLID_DEPTHS[-1]:g} (use the default crack model for deeper cracks)")
+    spline = torsion_solid_spline(width_m, h, angle_deg)
+    g = sum(mw * np.einsum("iy,iy,y->i", km[:, MX], km[:, MX], yw) for mw, km in zip(mode_weights, k))
+    s_int = 0.5 * alpha * (_gauss_running_integral(aq.size) @ g)  # nodes on [0, α]: da = (α/2) dt
+    r = aq / h
+    w2 = spline(r) + spline.derivative()(r) * s_int / (h * g)
+    if np.any(~(w2 > 0)):
+        raise ValueError(f"depth_ratio = {depth_ratio}: the 3D torsion table gives a non-positive compliance "
+                         "increment (table damaged?)")
+    return w2
+
+
 def strip_inplane_compliance(thickness_m: float, depth_ratio: float, material: Material, angle_deg: float = 45.0,
                              mouth_sign: int = -1, lean_sign: int = 1, n_depth: int = 60) -> np.ndarray:
     """The strip model's 2×2 crack compliance per unit width for the strip's force N and moment M
@@ -584,6 +686,13 @@ def _exact_kernels(width_m, thickness_m, depth_ratio, material, mouth_sign, lean
         for mode in (0, 1):
             k[mode][:, [FX, MZ]] *= r_n[:, None, None]
             k[mode][:, MY] *= r_m[:, None]
+    mode_weights = (1.0, 1.0, m3 * kappa3)
+    if options.strip_torsion == "solid":  # the 3D solid's torsion compliance
+        _require_tabulated_poisson(material, "strip_torsion = 'solid'")
+        s_t = np.sqrt(_solid_torsion_weights(k, mode_weights, aq, aw, yw, alpha, h, depth_ratio, w,
+                                             options.angle_deg))
+        for mode in range(3):
+            k[mode][:, MX] *= s_t[:, None]
     if options.strip_rotation == "restrained":
         # A seventh, internal load: strip moments m(y) = g·y (per unit width) along the front, the
         # redundant through which the half-bars resist the strips' antisymmetric rotations.
@@ -591,7 +700,7 @@ def _exact_kernels(width_m, thickness_m, depth_ratio, material, mouth_sign, lean
         g_i = 6 * c * c * sf / (h * h) * np.outer(r_m * f2 * root, yq)
         g_ii = -6 * sigma * c * s_ * sf / (h * h) * np.outer(r_m * fii * root, yq)
         k = [np.concatenate([km, g[:, None, :]], axis=1) for km, g in zip(k, (g_i, g_ii, np.zeros_like(g_i)))]
-    return k, (1.0, 1.0, m3 * kappa3), e_prime, aw, yq, yw
+    return k, mode_weights, e_prime, aw, yq, yw
 
 
 def crack_flexibility_45(width_m: float, thickness_m: float, depth_ratio: float, material: Material,

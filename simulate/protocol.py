@@ -21,7 +21,7 @@ import numpy as np
 
 from .assembly import Crack, locate_crack
 from .batch import Case
-from .crack import CRACK_MODELS, crack_model_options, max_depth_ratio
+from .crack import CRACK_MODELS, crack_model_options, depth_limit
 from .crankshaft import Crankshaft, load_crankshaft
 from .damping import DampingSpec
 from .engine import Engine, closed_cycle_pressure, load_engine
@@ -174,7 +174,7 @@ def load_config(path: str | Path) -> DatasetConfig:
         raise crack.fail("webs", f"the crankshaft has no {web_set} webs")
     healthy = crack.number("healthy_fraction", 0.3, minimum=0.0, maximum=1.0)
     depth = _range(crack, "depth", [0.02, 0.5], minimum=0.0,
-                   maximum=round(max_depth_ratio(CRACK_MODELS[crack_model].angle_deg), 4))
+                   maximum=round(depth_limit(CRACK_MODELS[crack_model])[0], 4))
     if depth[0] <= 0.0 and healthy < 1.0:
         raise crack.fail("depth", "cracked depths must be > 0 (healthy samples come from healthy_fraction)")
 

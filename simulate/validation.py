@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .crack import CrackModelOptions, cracked_element_stiffness
+from .crack import CALIBRATED, CrackModelOptions, cracked_element_stiffness
 from .elements import beam2_mass, timoshenko3_mass, timoshenko3_stiffness
 from .modal import generalized_eigen, kinetic_energy_fractions
 from .sections import Material, rectangle_section
@@ -31,7 +31,7 @@ class BarCase:
     material: Material = Material()
 
 
-def bar_beam_modes(case: BarCase, depth_ratio: float, options: CrackModelOptions = CrackModelOptions(),
+def bar_beam_modes(case: BarCase, depth_ratio: float, options: CrackModelOptions = CALIBRATED,
                    elements_per_half: int = 20, crack_element_m: float = 0.005,
                    count: int = 12) -> tuple[np.ndarray, list[str]]:
     """Free–free elastic frequencies and kinds of the beam model of the slotted bar."""
@@ -119,7 +119,7 @@ def crankshaft_beam_modes(mesh, site, count: int = 12) -> tuple[np.ndarray, list
     return elastic_modes_and_kinds(model.stiffness.toarray(), model.mass.toarray(), model.dofs.components(), count)
 
 
-def single_cylinder_crack_site(mesh, depth_ratio: float, options: CrackModelOptions = CrackModelOptions(),
+def single_cylinder_crack_site(mesh, depth_ratio: float, options: CrackModelOptions = CALIBRATED,
                                element: int = 5):
     """Where the single-cylinder check puts its crack, in the beam and in the solid alike.
 

@@ -75,7 +75,7 @@ def test_simulate_fast_solver_is_the_default(tmp_path, capsys):
     (["--rpm", "1500", "--crack", "6:0.2"], "a pin element"),
     (["--rpm", "1500", "--crack", "99:0.2"], "no such element"),
     (["--rpm", "1500", "--crack", "16:0.95:1"], "--crack"),
-    (["--rpm", "1500", "--crack", "16:1.5"], "must be in [0, 1.131]"),
+    (["--rpm", "1500", "--crack", "16:1.5"], "must be in [0, 0.6]"),
     (["--rpm", "1500", "--crack", "16"], "ELEMENT:DEPTH"),
     (["--rpm", "1500", "--harmonics", "0"], "--harmonics"),
     (["--rpm", "nan"], "--rpm"),
@@ -124,7 +124,7 @@ def test_crack_sweep_json_is_monotone(capsys):
 
 def test_crack_sweep_bad_depths(capsys):
     assert main(["crack-sweep", "--crankshaft", SINGLE, "--crack-element", "5", "--depths", "0:2:0.5"]) == 2
-    assert "must be in [0, 1.131]" in capsys.readouterr().err
+    assert "must be in [0, 0.6]" in capsys.readouterr().err
     assert main(["crack-sweep", "--crankshaft", SINGLE, "--crack-element", "6", "--depths", "0:0.2:0.1"]) == 2
     assert "a pin element" in capsys.readouterr().err
     assert main(["crack-sweep", "--crankshaft", SINGLE, "--crack-element", "5", "--depths", "a:b"]) == 2
@@ -132,7 +132,9 @@ def test_crack_sweep_bad_depths(capsys):
 
 
 def test_modes_with_open_crack(capsys):
-    assert main(["modes", "--crankshaft", PAPER, "--supports", "free", "--crack", "16:0.4", "--json", "--count", "4"]) == 0
+    # physics.md T4.6 (prototype: 196.4 Hz at a_r = 0.4) is physics.md's element, §3.3 tractions.
+    assert main(["modes", "--crankshaft", PAPER, "--supports", "free", "--crack", "16:0.4", "--json", "--count", "4",
+                 "--crack-model", "linearized"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["n_dof"] == 456 and out["n_nodes"] == 76
     assert out["modes"][0]["frequency_hz"] == pytest.approx(196.4, abs=0.06)

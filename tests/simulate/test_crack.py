@@ -25,6 +25,7 @@ from simulate.crack import (
     strip_integral,
 )
 from simulate.elements import beam2_stiffness, timoshenko3_stiffness
+from simulate.errors import InputError
 from simulate.sections import Material, rectangle_section
 
 STEEL = Material()
@@ -86,7 +87,8 @@ DEPTHS = [0.0, 0.02, 0.04, 0.1, 0.2, 0.4, 0.6]
 
 
 FORMS = {"exact": CrackModelOptions(), "linearized": CrackModelOptions(tractions="linearized"),
-         "restrained": CrackModelOptions(strip_inplane="fe", strip_rotation="restrained")}
+         "restrained": CrackModelOptions(strip_inplane="fe", strip_rotation="restrained"),
+         "calibrated": CrackModelOptions(strip_inplane="fe", strip_rotation="restrained", strip_torsion="solid")}
 BOTH_TRACTIONS = pytest.mark.parametrize("tractions", list(FORMS))
 
 
@@ -397,6 +399,36 @@ def test_fe_strip_factors_scale_the_tension_and_bending_kernels():
     assert incl[MZ, MZ] == pytest.approx(r_n * free[MZ, MZ], rel=2e-3)
     assert incl[FX, MY] == pytest.approx(np.sqrt(r_n * r_m) * free[FX, MY], rel=0.02)
     assert incl[FY, FY] == free[FY, FY] and incl[MX, MX] == free[MX, MX]
+
+
+@pytest.mark.parametrize("w,h,angle", [(W, H, 45.0), (0.092, 0.025, 45.0), (W, H, 0.0), (0.041, 0.041, 45.0)])
+@pytest.mark.parametrize("depth", [0.05, 0.25, 0.4, 0.6])
+def test_solid_torsion_factor_scales_the_torsion_kernels(w, h, angle, depth):
+    """strip_torsion = "solid" makes C̄_MxMx R_T(a_r, w/h) times the strip model's at the crack's own
+    depth (s_T(a) = √(R + R′S/G), to the depth rule's accuracy), moves M_x's couplings, and leaves
+    every entry M_x does not enter exactly as it was."""
+    from simulate.crack import torsion_solid_spline
+
+    free = crack_flexibility(w, h, depth, STEEL, -1, 1, CrackModelOptions(angle_deg=angle))
+    solid = crack_flexibility(w, h, depth, STEEL, -1, 1, CrackModelOptions(angle_deg=angle, strip_torsion="solid"))
+    r_t = float(torsion_solid_spline(w, h, angle)(depth))
+    assert solid[MX, MX] == pytest.approx(r_t * free[MX, MX], rel=2e-3)
+    others = [FX, FY, FZ, MY, MZ]
+    assert np.array_equal(solid[np.ix_(others, others)], free[np.ix_(others, others)])
+    coupled = [j for j in (FY, MZ) if abs(free[MX, j]) > 1e-3 * np.sqrt(free[MX, MX] * free[j, j])]
+    assert coupled and all(solid[MX, j] != free[MX, j] and np.sign(solid[MX, j]) == np.sign(free[MX, j])
+                           for j in coupled)
+
+
+def test_solid_torsion_factor_refuses_what_its_table_does_not_cover():
+    with pytest.raises(InputError, match="width/thickness"):
+        crack_flexibility(0.030, 0.041, 0.2, STEEL, -1, 1, CrackModelOptions(strip_torsion="solid"))
+    with pytest.raises(InputError, match="a_r = 0.6"):
+        crack_flexibility(W, H, 0.7, STEEL, -1, 1, CrackModelOptions(strip_torsion="solid"))
+    with pytest.raises(InputError, match="Poisson"):
+        crack_flexibility(W, H, 0.2, Material(poisson_ratio=0.28), -1, 1, CrackModelOptions(strip_torsion="solid"))
+    with pytest.raises(ValueError, match="strip_torsion"):
+        CrackModelOptions(tractions="linearized", strip_torsion="solid")
 
 
 def test_strip_corrections_need_exact_tractions_and_the_tabulated_material():

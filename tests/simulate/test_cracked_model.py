@@ -47,12 +47,21 @@ def test_every_fillet_web_can_carry_a_crack_mouth_toward_its_neighbour(mesh, ele
 
 @pytest.mark.parametrize("element,depth,words", [
     (6, 0.1, "a pin element"), (1, 0.1, "a shaft element"), (4, 0.1, "middle web section"),
-    (39, 0.1, "no such element"), (16, 1.2, "must be in [0, 1.131]"), (16, -0.1, "must be in"),
+    (39, 0.1, "no such element"), (16, 0.7, "must be in [0, 0.6] (strip_torsion = 'solid' is tabulated"),
+    (16, -0.1, "must be in"),
 ])
 def test_bad_cracks_are_one_line_errors(mesh, element, depth, words):
     with pytest.raises(InputError, match=None) as exc:
         locate_crack(mesh, Crack(element, depth))
     assert words in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_the_free_strip_element_takes_cracks_to_the_strip_limit(mesh):
+    from simulate.crack import EXACT
+
+    locate_crack(mesh, Crack(16, 1.1, EXACT))
+    with pytest.raises(InputError, match=r"must be in \[0, 1.131\] \(through-thickness depth"):
+        locate_crack(mesh, Crack(16, 1.2, EXACT))
 
 
 def test_cracked_model_drops_the_mid_node_and_keeps_paper_numbers(mesh):
@@ -140,7 +149,7 @@ def test_stress_and_rotation_indicators_agree_in_pure_bending(mesh, element):
 
 # The crack option closed_element = "intact": the web keeps its 3-node Timoshenko element and the
 # crack adds K_ec(a) − K_ec(0) on the end nodes (simulate/crack.py, simulate/assembly.py).
-INTACT = CrackModelOptions(closed_element="intact")
+INTACT = dataclasses.replace(Crack(16, 0.1).options, closed_element="intact")  # the default element, intact when closed
 
 
 def test_timoshenko3_web_element_condenses_to_the_exact_two_node_element():

@@ -139,23 +139,29 @@ def test_bilinear_three_mass_system_against_scipy_event_integration(dashpot):
 def test_fast_against_the_reference_on_the_paper_crankshaft(files):
     """Element 16, a/h = 0.2, 1500 rpm, 40 harmonics: issue 5's criterion on one case.
 
-    The reference at half its default step stands for the converged truth; the fast solver's
-    median line error must not exceed the reference's own (default step) error in any channel,
-    and torsion and axial lines agree within 1%.
+    Issue 5 takes the reference at half its default step for the converged truth. On the bending
+    channels that is not enough to rank the solvers: their lines move by a median 4–20% from the
+    half step to the quarter step (every switch makes the restoring force jump, physics.md T7.4),
+    so against the half-step truth the verdict on bending_y flips with the crack element
+    (passes with EXACT, 0.092 vs 0.106; fails with the default, 0.097 vs 0.079). The truth here is
+    the quarter step: the fast solver's median line error must not exceed the reference's at its
+    default step nor at its half step in any channel, and torsion and axial lines agree within 1%.
     """
     point, crack = OperatingPoint(1500.0), Crack(16, 0.2)
     fast = run_fast(*files, point, crack)
     ref = run_simulation(*files, point, crack, SolverSettings(cycles=10, discard_cycles=6))
     half = run_simulation(*files, point, crack, SolverSettings(cycles=10, discard_cycles=6, max_time_step_s=2.5e-6))
+    quarter = run_simulation(*files, point, crack,
+                             SolverSettings(cycles=10, discard_cycles=6, max_time_step_s=1.25e-6))
     assert fast.steady and ref.steady and fast.switch_times_s.size / fast.cycles_simulated == pytest.approx(6)
-    for ch in half.half_orders:
-        truth = half.half_orders[ch][1:]
+    for ch in quarter.half_orders:
+        truth = quarter.half_orders[ch][1:]
         big = truth > 1e-3 * truth.max()
 
         def median_error(r):
             return np.median(np.abs(r.half_orders[ch][1:][big] / truth[big] - 1))
 
-        assert median_error(fast) <= median_error(ref), ch
+        assert median_error(fast) <= min(median_error(ref), median_error(half)), ch
         if ch in ("torsion", "axial"):
             assert np.allclose(fast.half_orders[ch][1:][big], truth[big], rtol=0.01)
             assert fast.crack_index[ch] == pytest.approx(half.crack_index[ch], rel=0.01)

@@ -1,0 +1,91 @@
+"""Could any crack element pass the bar's modal check? The beam model with the solid's own C̄ (issue 4).
+
+`benchmarks/solid_crack_compliance.py` measures the solid's static C̄ on (F_x, M_x, M_y, M_z).
+Here the beam model of `crankcrack validate-crack --case bar` runs with its crack element's C̄
+replaced, on those four loads, by the solid's measured values (diagonal as measured, couplings
+with the solid's magnitude and the element's sign: the two use different axes at the crack), the
+F_y, F_z rows kept from the element. Its modal drop ratios against the solid's are then what a
+point crack compliance that is exact statically gives: the part of the modal check the crack
+element cannot move. A ratio still off 1 there is the beam idealisation (a crack as a point
+compliance between two Timoshenko half-bars), not the element.
+
+    python benchmarks/bar_with_solid_compliance.py [--crack-model calibrated] [--angles 45,0]
+
+Needs the cached static solves (benchmarks/solid_reference/compliance/) and modal solves
+(benchmarks/solid_reference/mesh1, mesh1_phi0); a few seconds.
+"""
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+import simulate.crack as cr
+from simulate.validation import BarCase, bar_beam_modes, first_of_each_kind
+
+REFERENCE = Path(__file__).resolve().parent / "solid_reference"
+SOLID_INDEX = (cr.FX, cr.MX, cr.MY, cr.MZ)  # the compliance benchmark's load order
+MODAL = {45.0: "validate_bar_exact_mesh1.json", 0.0: "validate_bar_phi0_exact_mesh1.json"}
+
+
+def solid_c_bar(depth: float, angle_deg: float) -> np.ndarray:
+    path = REFERENCE / "compliance" / f"compliance_a{depth:.3f}_phi{angle_deg:g}_L240_h10.00mm.json"
+    if not path.exists():
+        raise SystemExit(f"{path}: missing; run python benchmarks/solid_crack_compliance.py first")
+    return np.array(json.loads(path.read_text())["c_bar"])
+
+
+def drop_ratios(options, angle_deg: float, substitute: bool) -> list[tuple[float, dict]]:
+    """Per depth, beam drop ÷ solid drop per mode kind, with or without the solid's C̄ block."""
+    original = cr.crack_flexibility
+
+    def patched(width_m, thickness_m, depth_ratio, *args, **kwargs):
+        flex = original(width_m, thickness_m, depth_ratio, *args, **kwargs).copy()
+        if substitute and depth_ratio > 0:
+            solid = solid_c_bar(depth_ratio, angle_deg)
+            for a, i in enumerate(SOLID_INDEX):
+                for b, j in enumerate(SOLID_INDEX):
+                    if i == j:
+                        flex[i, j] = solid[a, b]
+                    else:
+                        flex[i, j] = np.copysign(abs(solid[a, b]), flex[i, j]) if flex[i, j] != 0 else 0.0
+        return flex
+
+    cr.crack_flexibility = patched
+    try:
+        rows = json.loads((REFERENCE / MODAL[angle_deg]).read_text())["rows"]
+        case = BarCase()
+        options = replace(options, angle_deg=angle_deg)
+        base = first_of_each_kind(*bar_beam_modes(case, 0.0, options))
+        out = []
+        for row in rows[1:]:
+            beam = first_of_each_kind(*bar_beam_modes(case, row["depth_ratio"], options))
+            out.append((row["depth_ratio"], {m["kind"]: 100 * (1 - beam[m["kind"]] / base[m["kind"]]) / m["solid_drop_pct"]
+                                             for m in row["modes"] if m["solid_drop_pct"]}))
+        return out
+    finally:
+        cr.crack_flexibility = original
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--crack-model", default="default", choices=tuple(cr.CRACK_MODELS))
+    parser.add_argument("--angles", default="45,0")
+    args = parser.parse_args()
+    options = cr.CRACK_MODELS[args.crack_model]
+    for angle in (float(a) for a in args.angles.split(",")):
+        print(f"\n70 × 41 bar, {angle:g}° slot: beam drop ÷ solid drop, {args.crack_model} element | "
+              "the same beam model with the solid's static C̄ on F_x, M_x, M_y, M_z")
+        element = drop_ratios(options, angle, False)
+        solid = drop_ratios(options, angle, True)
+        kinds = list(element[0][1])
+        print(" a/h  " + "  ".join(f"{k:>18}" for k in kinds))
+        for (depth, e), (_, s) in zip(element, solid):
+            print(f"{depth:4.1f}  " + "  ".join(f"{e[k]:8.3f} | {s[k]:6.3f}" if k in e and k in s else f"{'—':>18}"
+                                             for k in kinds))
+
+
+if __name__ == "__main__":
+    main()
