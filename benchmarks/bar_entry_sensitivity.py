@@ -20,33 +20,42 @@ NAMES = {"FX": cr.FX, "FY": cr.FY, "FZ": cr.FZ, "MX": cr.MX, "MY": cr.MY, "MZ": 
 SOLID = Path(__file__).resolve().parent / "solid_reference" / "validate_bar_exact_mesh1.json"
 
 
-def ratios(options, scale=None) -> list[str]:
-    """Beam drop ÷ solid drop per depth and mode kind, C̄ entry (i, j) scaled by ``scale``."""
+def drop_ratios(options, solid_json: Path = SOLID, transform=None) -> list[tuple[float, dict]]:
+    """Per depth of ``solid_json``'s rows, beam drop ÷ solid drop per mode kind, the crack
+    element's C̄ passed through ``transform(flex, depth_ratio)`` (None: as the element gives it)."""
     original = cr.crack_flexibility
 
-    def scaled(*args, **kwargs):
-        flex = original(*args, **kwargs).copy()
-        if scale is not None:
-            (i, j), factor = scale
-            flex[i, j] *= factor
-            if i != j:
-                flex[j, i] *= factor
-        return flex
+    def patched(width_m, thickness_m, depth_ratio, *args, **kwargs):
+        flex = original(width_m, thickness_m, depth_ratio, *args, **kwargs)
+        return flex if transform is None or depth_ratio <= 0 else transform(flex.copy(), depth_ratio)
 
-    cr.crack_flexibility = scaled
+    cr.crack_flexibility = patched
     try:
-        rows = json.loads(SOLID.read_text())["rows"]
+        rows = json.loads(solid_json.read_text())["rows"]
         case = BarCase()
         base = first_of_each_kind(*bar_beam_modes(case, 0.0, options))
         out = []
         for row in rows[1:]:
             beam = first_of_each_kind(*bar_beam_modes(case, row["depth_ratio"], options))
-            out.append(f"{row['depth_ratio']:.1f}  " + "  ".join(
-                f"{m['kind']} {100 * (1 - beam[m['kind']] / base[m['kind']]) / m['solid_drop_pct']:.2f}"
-                for m in row["modes"]))
+            out.append((row["depth_ratio"], {m["kind"]: 100 * (1 - beam[m["kind"]] / base[m["kind"]]) / m["solid_drop_pct"]
+                                             for m in row["modes"] if m["solid_drop_pct"]}))
         return out
     finally:
         cr.crack_flexibility = original
+
+
+def ratios(options, scale=None) -> list[str]:
+    """Beam drop ÷ solid drop per depth and mode kind, C̄ entry (i, j) scaled by ``scale``."""
+    def scaled(flex, depth_ratio):
+        (i, j), factor = scale
+        flex[i, j] *= factor
+        if i != j:
+            flex[j, i] *= factor
+        return flex
+
+    rows = drop_ratios(options, SOLID, None if scale is None else scaled)
+    return [f"{depth:.1f}  " + "  ".join(f"{kind} {value:.2f}" for kind, value in by_kind.items())
+            for depth, by_kind in rows]
 
 
 def main():

@@ -17,13 +17,16 @@ Needs the cached static solves (benchmarks/solid_reference/compliance/) and moda
 
 import argparse
 import json
+import sys
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 import simulate.crack as cr
-from simulate.validation import BarCase, bar_beam_modes, first_of_each_kind
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bar_entry_sensitivity import drop_ratios  # noqa: E402
 
 REFERENCE = Path(__file__).resolve().parent / "solid_reference"
 SOLID_INDEX = (cr.FX, cr.MX, cr.MY, cr.MZ)  # the compliance benchmark's load order
@@ -37,36 +40,18 @@ def solid_c_bar(depth: float, angle_deg: float) -> np.ndarray:
     return np.array(json.loads(path.read_text())["c_bar"])
 
 
-def drop_ratios(options, angle_deg: float, substitute: bool) -> list[tuple[float, dict]]:
-    """Per depth, beam drop ÷ solid drop per mode kind, with or without the solid's C̄ block."""
-    original = cr.crack_flexibility
-
-    def patched(width_m, thickness_m, depth_ratio, *args, **kwargs):
-        flex = original(width_m, thickness_m, depth_ratio, *args, **kwargs).copy()
-        if substitute and depth_ratio > 0:
-            solid = solid_c_bar(depth_ratio, angle_deg)
-            for a, i in enumerate(SOLID_INDEX):
-                for b, j in enumerate(SOLID_INDEX):
-                    if i == j:
-                        flex[i, j] = solid[a, b]
-                    else:
-                        flex[i, j] = np.copysign(abs(solid[a, b]), flex[i, j]) if flex[i, j] != 0 else 0.0
+def with_solid_block(angle_deg: float):
+    """C̄ transform: the element's, its (F_x, M_x, M_y, M_z) block replaced by the solid's."""
+    def transform(flex, depth_ratio):
+        solid = solid_c_bar(depth_ratio, angle_deg)
+        for a, i in enumerate(SOLID_INDEX):
+            for b, j in enumerate(SOLID_INDEX):
+                if i == j:
+                    flex[i, j] = solid[a, b]
+                else:
+                    flex[i, j] = np.copysign(abs(solid[a, b]), flex[i, j]) if flex[i, j] != 0 else 0.0
         return flex
-
-    cr.crack_flexibility = patched
-    try:
-        rows = json.loads((REFERENCE / MODAL[angle_deg]).read_text())["rows"]
-        case = BarCase()
-        options = replace(options, angle_deg=angle_deg)
-        base = first_of_each_kind(*bar_beam_modes(case, 0.0, options))
-        out = []
-        for row in rows[1:]:
-            beam = first_of_each_kind(*bar_beam_modes(case, row["depth_ratio"], options))
-            out.append((row["depth_ratio"], {m["kind"]: 100 * (1 - beam[m["kind"]] / base[m["kind"]]) / m["solid_drop_pct"]
-                                             for m in row["modes"] if m["solid_drop_pct"]}))
-        return out
-    finally:
-        cr.crack_flexibility = original
+    return transform
 
 
 def main():
@@ -78,8 +63,10 @@ def main():
     for angle in (float(a) for a in args.angles.split(",")):
         print(f"\n70 × 41 bar, {angle:g}° slot: beam drop ÷ solid drop, {args.crack_model} element | "
               "the same beam model with the solid's static C̄ on F_x, M_x, M_y, M_z")
-        element = drop_ratios(options, angle, False)
-        solid = drop_ratios(options, angle, True)
+        modal = REFERENCE / MODAL[angle]
+        options_at = replace(options, angle_deg=angle)
+        element = drop_ratios(options_at, modal)
+        solid = drop_ratios(options_at, modal, with_solid_block(angle))
         kinds = list(element[0][1])
         print(" a/h  " + "  ".join(f"{k:>18}" for k in kinds))
         for (depth, e), (_, s) in zip(element, solid):

@@ -18,7 +18,7 @@ the rigid end plate, loaded by a unit torque M_x alone, slot removed and kept on
 C̄_MxMx = θ_x(cracked) − θ_x(intact).
 
     python benchmarks/torsion_crack_table.py [--ratios 1,1.5,2,3,4] [--depths ...] [--angles 45,0]
-        [--mesh-factor 1] [--length-factor 1] [--workdir DIR]
+        [--mesh-factor 1] [--crack-mesh-factor 1] [--length-factor 1] [--richardson P] [--workdir DIR]
 
 ≈ 20–90 s per case on 2 cores (the widest bars are the slowest); solves cached in DIR as JSON.
 It prints R_T per (angle, w/h, a_r) and the rows to paste into simulate/crack.py.
@@ -102,6 +102,9 @@ def main():
     parser.add_argument("--crack-mesh-factor", type=float, default=1.0,
                         help="refine the slot's tip and face sizes once more (convergence of shallow cracks)")
     parser.add_argument("--length-factor", type=float, default=1.0)
+    parser.add_argument("--richardson", type=float, default=None, metavar="P",
+                        help="solve on the slot mesh and on one twice as fine and print the "
+                             "extrapolation C₂ + (C₂ − C₁)/(2^P − 1) (P = 1.43 measured, see the README)")
     parser.add_argument("--workdir", default="benchmarks/solid_reference/torsion")
     args = parser.parse_args()
     require_tools()
@@ -113,13 +116,18 @@ def main():
     ratios = [float(r) for r in args.ratios.split(",")]
     depths = [float(d) for d in args.depths.split(",")]
     for angle in (float(a) for a in args.angles.split(",")):
-        print(f"\nslant angle {angle:g}°: R_T = C̄_MxMx solid ÷ strip model (solid C̄ in rad/(N m))", flush=True)
+        how = "" if args.richardson is None else f", extrapolated from slot meshes 1× and 2× (P = {args.richardson:g})"
+        print(f"\nslant angle {angle:g}°: R_T = C̄_MxMx solid ÷ strip model (solid C̄ in rad/(N m)){how}", flush=True)
         print(f"{'w/h':>5} " + " ".join(f"{'a_r ' + format(d, 'g'):>18}" for d in depths), flush=True)
         table = []
         for ratio in ratios:
             row, cells = [], []
             for depth in depths:
                 solid = solid_torsion_compliance(ratio, depth, angle, workdir, mesh, args.length_factor)
+                if args.richardson is not None:
+                    finer = replace(mesh, tip_size_m=mesh.tip_size_m / 2, face_size_m=mesh.face_size_m / 2)
+                    fine = solid_torsion_compliance(ratio, depth, angle, workdir, finer, args.length_factor)
+                    solid = fine + (fine - solid) / (2**args.richardson - 1)
                 r_t = solid / strip_torsion_compliance(ratio, depth, angle)
                 row.append(r_t)
                 cells.append(f"{r_t:.4f} of {solid:.2e}")

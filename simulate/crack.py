@@ -105,7 +105,7 @@ PAPER_LITERAL = CrackModelOptions(plane="strain", mode3="paper", shear_mode_i="F
                                   tractions="linearized")
 # physics.md §3 with its defaults D6, D7, D10 and §3.3's mouth tractions (the default before issue 4).
 LINEARIZED = CrackModelOptions(tractions="linearized")
-# The default element with the two strip corrections the solid's C̄ called for (issue 4, 2026-12-17):
+# The exact element with the two strip corrections the solid's C̄ called for (issue 4, 2026-12-17):
 # the inclined crack's own in-plane strip compliance and the 3D restraint of the strip rotations.
 RESTRAINED = CrackModelOptions(strip_inplane="fe", strip_rotation="restrained")
 # The free-strip element with exact tractions: CrackModelOptions() itself, the default crack model
@@ -113,8 +113,9 @@ RESTRAINED = CrackModelOptions(strip_inplane="fe", strip_rotation="restrained")
 # before then used it).
 EXACT = CrackModelOptions()
 # The restrained element with the torsion compliance taken from 3D solids as well (issue 4,
-# 2026-12-18): every entry of C̄ the bar's solid measures is within 4% of it (0° and 45°), and it
-# is the default crack model (Crack's default options, --crack-model default, model = "default").
+# 2026-12-18): every entry of C̄ the bar's solid measures is within 5% of it (0° and 45°; the small
+# M_x·M_z coupling of a 45° crack excepted), and it is the default crack model (Crack's default
+# options, --crack-model default, model = "default").
 CALIBRATED = replace(RESTRAINED, strip_torsion="solid")
 CRACK_MODELS = {"default": CALIBRATED, "exact": EXACT, "restrained": RESTRAINED, "linearized": LINEARIZED,
                 "paper": PAPER_LITERAL}
@@ -400,20 +401,24 @@ def strip_rotation_compliance(width_m: float, thickness_m: float, material: Mate
 # R_T(a_r; w/h) = C̄_MxMx of a 3D solid bar ÷ the strip model's (exact tractions, free strips): the
 # torque the crack sheds near the short sides comes back through the ligament of every strip, which
 # independent strips cannot see. C3D10 bars (gmsh + CalculiX, ν = 0.3, h = 41 mm, 0.3 mm slot, the
-# bar check's mesh), unit torque, cracked − intact on one mesh; rows w/h = TORSION_SOLID_RATIOS,
-# columns a_r = TORSION_SOLID_DEPTHS (regenerate with python benchmarks/torsion_crack_table.py).
+# bar check's mesh rules), unit torque, cracked − intact on one mesh; rows w/h = TORSION_SOLID_RATIOS,
+# columns a_r = TORSION_SOLID_DEPTHS. Entries at a_r ≤ 0.3 are Richardson-extrapolated from slot
+# meshes 1× and 2× (order 1.43, measured on three slot meshes; the base mesh is 4% low at 0.05, 1% at
+# 0.3), those at a_r ≥ 0.4 are the base mesh's (≈ 0.7% low). Regenerate with
+# python benchmarks/torsion_crack_table.py --depths 0.05,0.1,0.2,0.3 --richardson 1.43 and
+# python benchmarks/torsion_crack_table.py --depths 0.4,0.5,0.6.
 TORSION_SOLID_RATIOS = np.array([1.0, 1.5, 2.0, 3.0, 4.0])
 TORSION_SOLID_DEPTHS = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
-TORSION_SOLID_FACTORS_45 = np.array([[1.2293, 1.1633, 1.1924, 1.2460, 1.2453, 1.1638, 1.0156],
-                                     [1.2216, 1.1470, 1.1525, 1.2005, 1.2388, 1.2308, 1.1559],
-                                     [1.2185, 1.1385, 1.1324, 1.1726, 1.2170, 1.2363, 1.2051],
-                                     [1.2172, 1.1323, 1.1154, 1.1447, 1.1850, 1.2173, 1.2205],
-                                     [1.2104, 1.1279, 1.1063, 1.1289, 1.1642, 1.1965, 1.2098]])
-TORSION_SOLID_FACTORS_0 = np.array([[1.1747, 1.1640, 1.2944, 1.4908, 1.7201, 1.9708, 2.2509],
-                                    [1.1664, 1.1343, 1.2028, 1.3421, 1.5287, 1.7604, 2.0423],
-                                    [1.1613, 1.1196, 1.1631, 1.2687, 1.4171, 1.6081, 1.8471],
-                                    [1.1578, 1.1082, 1.1283, 1.2006, 1.3046, 1.4394, 1.6102],
-                                    [1.1534, 1.1017, 1.1118, 1.1668, 1.2475, 1.3524, 1.4850]])
+TORSION_SOLID_FACTORS_45 = np.array([[1.2797, 1.1860, 1.2104, 1.2583, 1.2453, 1.1638, 1.0156],
+                                     [1.2747, 1.1688, 1.1648, 1.2118, 1.2388, 1.2308, 1.1559],
+                                     [1.2692, 1.1603, 1.1435, 1.1821, 1.2170, 1.2363, 1.2051],
+                                     [1.2658, 1.1552, 1.1271, 1.1530, 1.1850, 1.2173, 1.2205],
+                                     [1.2656, 1.1528, 1.1183, 1.1367, 1.1642, 1.1965, 1.2098]])
+TORSION_SOLID_FACTORS_0 = np.array([[1.2220, 1.1914, 1.3111, 1.5083, 1.7201, 1.9708, 2.2509],
+                                    [1.2092, 1.1553, 1.2171, 1.3554, 1.5287, 1.7604, 2.0423],
+                                    [1.2039, 1.1400, 1.1759, 1.2798, 1.4171, 1.6081, 1.8471],
+                                    [1.1972, 1.1296, 1.1411, 1.2097, 1.3046, 1.4394, 1.6102],
+                                    [1.1958, 1.1239, 1.1231, 1.1745, 1.2475, 1.3524, 1.4850]])
 
 
 def torsion_solid_spline(width_m: float, thickness_m: float, angle_deg: float):
@@ -456,13 +461,13 @@ def _gauss_running_integral(n: int) -> np.ndarray:
     return q
 
 
-def _solid_torsion_weights(k, mode_weights, aq, aw, yw, alpha, h, depth_ratio, width_m, angle_deg):
+def _solid_torsion_weights(k, mode_weights, aq, yw, alpha, h, depth_ratio, width_m, angle_deg):
     """s_T² at the depth nodes such that ∫₀^α s_T² G da = R_T(α) S(α) at every α ≤ the crack's,
     G = dC̄_MxMx/da of the strip kernels ``k`` and S = ∫₀^a G (the same construction as
     _fe_strip_weights: C̄ stays an integral of PSD increments, T3.4)."""
     if depth_ratio > TORSION_SOLID_DEPTHS[-1] + 1e-12:
         raise InputError(f"crack depth ratio {depth_ratio:g}: strip_torsion = 'solid' is tabulated to a_r = "
-                         f"{TORSION_SOLID_DEPTHS[-1]:g} (use the default crack model for deeper cracks)")
+                         f"{TORSION_SOLID_DEPTHS[-1]:g} (--crack-model exact takes deeper cracks)")
     spline = torsion_solid_spline(width_m, h, angle_deg)
     g = sum(mw * np.einsum("iy,iy,y->i", km[:, MX], km[:, MX], yw) for mw, km in zip(mode_weights, k))
     s_int = 0.5 * alpha * (_gauss_running_integral(aq.size) @ g)  # nodes on [0, α]: da = (α/2) dt
@@ -689,8 +694,7 @@ def _exact_kernels(width_m, thickness_m, depth_ratio, material, mouth_sign, lean
     mode_weights = (1.0, 1.0, m3 * kappa3)
     if options.strip_torsion == "solid":  # the 3D solid's torsion compliance
         _require_tabulated_poisson(material, "strip_torsion = 'solid'")
-        s_t = np.sqrt(_solid_torsion_weights(k, mode_weights, aq, aw, yw, alpha, h, depth_ratio, w,
-                                             options.angle_deg))
+        s_t = np.sqrt(_solid_torsion_weights(k, mode_weights, aq, yw, alpha, h, depth_ratio, w, options.angle_deg))
         for mode in range(3):
             k[mode][:, MX] *= s_t[:, None]
     if options.strip_rotation == "restrained":

@@ -88,6 +88,7 @@ def test_pin_and_journal_side_webs():
     ("seed = 7", "seed = -1", "seed = -1: must be ≥ 0"),
     ("seed = 7", "", "seed: missing"),
     ("depth = [0.05, 0.5]", "depth = [0.05, 1.2]", "crack.depth"),
+    ("depth = [0.05, 0.5]", "depth = [0.05, 0.7]", "crack.depth"),  # the default element: a/h ≤ 0.6
     ("depth = [0.05, 0.5]", "depth = [0.5, 0.05]", "low ≤ high"),
     ("webs = [16, 23]", "webs = [16, 17]", "crack.webs"),
     ("webs = [16, 23]", 'webs = "pin"', "crack.webs"),
@@ -178,3 +179,11 @@ def test_closed_element_reaches_the_crack_of_every_sample(tmp_path):
         case = sample_case(config, draw_sample(config, 0))
         assert case.crack.options.closed_element == expected
         assert case.crack.options.tractions == "exact"  # the crack model's other options are kept
+
+
+def test_the_free_strip_element_takes_deeper_dataset_cracks(tmp_path):
+    """a/h up to 0.6 with the default element (its 3D torsion table's range), to the strip limit
+    with model = "exact"."""
+    assert 'model = "' not in SMOKE.split("[crack]")[1].split("[")[0]
+    text = SMOKE.replace("depth = [0.05, 0.5]", 'depth = [0.05, 0.7]\nmodel = "exact"')
+    assert load_config(write(tmp_path, text)).depth_range == (0.05, 0.7)
