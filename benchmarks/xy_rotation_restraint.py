@@ -73,7 +73,7 @@ def solid_side_compliance(w, h, E, nu, refine=1.0, workdir="runs/xy_restraint"):
 
     import gmsh
 
-    from simulate.solid import GMSH_TO_C3D10
+    from simulate.solid import c3d10_mesh
 
     lx, size, fine = 5 * max(w, h), min(w, h) / 4 / refine, min(w, h) / 12 / refine
     gmsh.initialize(interruptible=False)
@@ -89,12 +89,7 @@ def solid_side_compliance(w, h, E, nu, refine=1.0, workdir="runs/xy_restraint"):
         gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         gmsh.option.setNumber("Mesh.ElementOrder", 2)
         gmsh.model.mesh.generate(3)
-        tags, xyz, _ = gmsh.model.mesh.getNodes()
-        index = np.zeros(int(tags.max()) + 1, int)
-        index[tags.astype(int)] = np.arange(tags.size)
-        types, _, nodes = gmsh.model.mesh.getElements(3)
-        tets = index[nodes[list(types).index(11)].astype(int)].reshape(-1, 10)[:, GMSH_TO_C3D10]
-        coords = xyz.reshape(-1, 3)
+        coords, (tets,) = c3d10_mesh()
     finally:
         gmsh.finalize()
     # C3D10 faces: corners, then the mid-edge nodes of edges (c0-c1, c1-c2, c2-c0)

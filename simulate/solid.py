@@ -177,21 +177,28 @@ def _mesh_volumes(body_vols, slot_vols, tip, mesh: SolidMesh):
     gmsh.option.setNumber("Mesh.ElementOrder", 2)
     gmsh.option.setNumber("Mesh.HighOrderOptimize", 0)
     gmsh.model.mesh.generate(3)
+    body = set(body_vols)
+    volumes = list(body_vols) + list(slot_vols)
+    coords, blocks = c3d10_mesh(volumes)
+    in_body = [np.full(block.shape[0], v in body) for v, block in zip(volumes, blocks)]
+    return coords, np.vstack(blocks), np.concatenate(in_body)
+
+
+def c3d10_mesh(volumes=None) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The generated gmsh model's node coordinates (n, 3) and, per volume of ``volumes`` (None:
+    the whole model as one), its 10-node tetrahedra as 0-based C3D10 connectivity (m, 10)."""
+    import gmsh
+
     tags, xyz, _ = gmsh.model.mesh.getNodes()
     index = np.zeros(int(tags.max()) + 1, int)
     index[tags.astype(int)] = np.arange(tags.size)
-    coords = xyz.reshape(-1, 3)
-    tets, in_body = [], []
-    body = set(body_vols)
-    for v in list(body_vols) + list(slot_vols):
+    blocks = []
+    for v in ([-1] if volumes is None else volumes):
         types, _, nodes = gmsh.model.mesh.getElements(3, v)
-        for etype, enodes in zip(types, nodes):
-            if etype != 11:  # 10-node tetrahedron
-                continue
-            block = index[enodes.astype(int)].reshape(-1, 10)[:, GMSH_TO_C3D10]
-            tets.append(block)
-            in_body.append(np.full(block.shape[0], v in body))
-    return coords, np.vstack(tets), np.concatenate(in_body)
+        quadratic = [enodes for etype, enodes in zip(types, nodes) if etype == 11]  # 10-node tetrahedra
+        blocks.append(np.vstack([index[enodes.astype(int)].reshape(-1, 10)[:, GMSH_TO_C3D10]
+                                 for enodes in quadratic]) if quadratic else np.zeros((0, 10), int))
+    return xyz.reshape(-1, 3), blocks
 
 
 def reentrant_edges(volumes) -> list[int]:
