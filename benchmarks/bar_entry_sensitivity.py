@@ -20,9 +20,11 @@ NAMES = {"FX": cr.FX, "FY": cr.FY, "FZ": cr.FZ, "MX": cr.MX, "MY": cr.MY, "MZ": 
 SOLID = Path(__file__).resolve().parent / "solid_reference" / "validate_bar_exact_mesh1.json"
 
 
-def drop_ratios(options, solid_json: Path = SOLID, transform=None) -> list[tuple[float, dict]]:
+def drop_ratios(options, solid_json: Path = SOLID, transform=None,
+                shear_coefficient: str = "cowper") -> list[tuple[float, dict]]:
     """Per depth of ``solid_json``'s rows, beam drop ÷ solid drop per mode kind, the crack
-    element's C̄ passed through ``transform(flex, depth_ratio)`` (None: as the element gives it)."""
+    element's C̄ passed through ``transform(flex, depth_ratio)`` (None: as the element gives it),
+    the half-bars' Timoshenko coefficient ``shear_coefficient``."""
     original = cr.crack_flexibility
 
     def patched(width_m, thickness_m, depth_ratio, *args, **kwargs):
@@ -33,10 +35,11 @@ def drop_ratios(options, solid_json: Path = SOLID, transform=None) -> list[tuple
     try:
         rows = json.loads(solid_json.read_text())["rows"]
         case = BarCase()
-        base = first_of_each_kind(*bar_beam_modes(case, 0.0, options))
+        base = first_of_each_kind(*bar_beam_modes(case, 0.0, options, shear_coefficient=shear_coefficient))
         out = []
         for row in rows[1:]:
-            beam = first_of_each_kind(*bar_beam_modes(case, row["depth_ratio"], options))
+            beam = first_of_each_kind(*bar_beam_modes(case, row["depth_ratio"], options,
+                                                      shear_coefficient=shear_coefficient))
             out.append((row["depth_ratio"], {m["kind"]: 100 * (1 - beam[m["kind"]] / base[m["kind"]]) / m["solid_drop_pct"]
                                              for m in row["modes"] if m["solid_drop_pct"]}))
         return out

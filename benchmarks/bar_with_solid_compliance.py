@@ -9,7 +9,11 @@ point crack compliance that is exact statically gives: the part of the modal che
 element cannot move. A ratio still off 1 there is the beam idealisation (a crack as a point
 compliance between two Timoshenko half-bars), not the element.
 
-    python benchmarks/bar_with_solid_compliance.py [--crack-model calibrated] [--angles 45,0]
+    python benchmarks/bar_with_solid_compliance.py [--crack-model default] [--angles 45,0] [--shear-coefficient hutchinson]
+
+With ``--shear-coefficient hutchinson`` the half-bars carry Hutchinson's Timoshenko coefficient,
+which puts their intact bending frequencies within 0.2% of the solid's (Cowper's: 0.08–0.53%
+low; `benchmarks/bar_shear_coefficient.py`).
 
 Needs the cached static solves (benchmarks/solid_reference/compliance/) and modal solves
 (benchmarks/solid_reference/mesh1, mesh1_phi0); a few seconds.
@@ -58,15 +62,16 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--crack-model", default="default", choices=tuple(cr.CRACK_MODELS))
     parser.add_argument("--angles", default="45,0")
+    parser.add_argument("--shear-coefficient", default="cowper", choices=("cowper", "hutchinson"))
     args = parser.parse_args()
     options = cr.CRACK_MODELS[args.crack_model]
     for angle in (float(a) for a in args.angles.split(",")):
-        print(f"\n70 × 41 bar, {angle:g}° slot: beam drop ÷ solid drop, {args.crack_model} element | "
-              "the same beam model with the solid's static C̄ on F_x, M_x, M_y, M_z")
+        print(f"\n70 × 41 bar, {angle:g}° slot, {args.shear_coefficient} half-bars: beam drop ÷ solid drop, "
+              f"{args.crack_model} element | the same beam model with the solid's static C̄ on F_x, M_x, M_y, M_z")
         modal = REFERENCE / MODAL[angle]
         options_at = replace(options, angle_deg=angle)
-        element = drop_ratios(options_at, modal)
-        solid = drop_ratios(options_at, modal, with_solid_block(angle))
+        element = drop_ratios(options_at, modal, shear_coefficient=args.shear_coefficient)
+        solid = drop_ratios(options_at, modal, with_solid_block(angle), args.shear_coefficient)
         kinds = list(element[0][1])
         print(" a/h  " + "  ".join(f"{k:>18}" for k in kinds))
         for (depth, e), (_, s) in zip(element, solid):

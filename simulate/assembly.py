@@ -115,7 +115,8 @@ class Model:
             return g
         mat = self.mesh.crankshaft.material
         row = mouth_stress_row(site.element.length_m, site.width_m, site.thickness_m, mat,
-                               site.cracked_end, site.mouth_sign, site.crack.options.c0_shear)
+                               site.cracked_end, site.mouth_sign, site.crack.options.c0_shear,
+                               self.mesh.crankshaft.shear_coefficient)
         lam = np.kron(np.eye(4), site.element.rotation)  # local q'_e = Λ q_e
         g[self.dofs.indices((first, last))] = row @ lam
         return g
@@ -178,7 +179,7 @@ def element_matrices(mesh: Mesh, element) -> tuple[np.ndarray, np.ndarray]:
     """Global 18×18 stiffness and mass of one mesh element (physics.md §1.3, §1.4, §1.6)."""
     crank = mesh.crankshaft
     mat = crank.material
-    props = crank.section(element.section).properties(mat)
+    props = crank.section(element.section).properties(mat, crank.shear_coefficient)
     k = timoshenko3_stiffness(element.length_m, props, mat.youngs_modulus_pa, mat.shear_modulus_pa)
     m = timoshenko3_mass(element.length_m, props, mat.density_kg_m3)
     return to_global(k, element.rotation), to_global(m, element.rotation)
@@ -189,8 +190,8 @@ def crack_element_matrices(mesh: Mesh, site: CrackSite, depth_ratio: float) -> t
     crank, element = mesh.crankshaft, site.element
     k_local = cracked_element_stiffness(element.length_m, site.width_m, site.thickness_m, depth_ratio,
                                         crank.material, site.cracked_end, site.mouth_sign,
-                                        site.lean_sign, site.crack.options)
-    props = crank.section(element.section).properties(crank.material)
+                                        site.lean_sign, site.crack.options, crank.shear_coefficient)
+    props = crank.section(element.section).properties(crank.material, crank.shear_coefficient)
     m_local = beam2_mass(element.length_m, props, crank.material.density_kg_m3)
     return to_global(k_local, element.rotation), to_global(m_local, element.rotation)
 

@@ -465,12 +465,13 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
                        workdir: str | Path = "runs/validate-crack", crack_model: str = "default",
                        progress: bool = False, width_mm: float = 70.0, thickness_mm: float = 41.0,
                        length_mm: float = 400.0, edge_refinement: float = DEFAULT_EDGE_REFINEMENT,
-                       angle_deg: float = 45.0) -> dict:
+                       angle_deg: float = 45.0, shear_coefficient: str = "cowper") -> dict:
     """Beam crack element against gmsh + CalculiX solids, depth by depth (``--json`` object).
 
     ``angle_deg`` (bar only) slants the crack plane from the cross-section: 45° is the paper's
     crack, 0° a perpendicular one (mode III from torsion with no inclined-crack factor, which
-    separates the strip model's 3D error from the 45° crack's own terms)."""
+    separates the strip model's 3D error from the 45° crack's own terms). ``shear_coefficient``
+    ("cowper" | "hutchinson") is the beam model's Timoshenko coefficient (``rectangle_section``)."""
     from dataclasses import replace
 
     from .crack import CRACK_MODELS
@@ -483,6 +484,10 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
             raise InputError(f"--depths: {d:g} must be in [0, 0.6] for the solid check")
     if not 1.0 <= edge_refinement <= 16.0:
         raise InputError(f"--edge-refinement {edge_refinement:g}: must be in [1, 16]")
+    from .sections import SHEAR_COEFFICIENTS
+
+    if shear_coefficient not in SHEAR_COEFFICIENTS:
+        raise InputError(f"--shear-coefficient {shear_coefficient!r}: expected one of {', '.join(SHEAR_COEFFICIENTS)}")
     if angle_deg != 45.0 and case != "bar":
         raise InputError(f"--angle-deg {angle_deg:g}: only the bar case takes another slant angle")
     options = CRACK_MODELS[crack_model]
@@ -496,7 +501,8 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
         options = replace(options, angle_deg=angle_deg)
     require_tools()
     if case == "single-cylinder":
-        return _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress, edge_refinement)
+        return _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress, edge_refinement,
+                                         shear_coefficient)
     for name, value in (("--width-mm", width_mm), ("--thickness-mm", thickness_mm), ("--length-mm", length_mm)):
         if not value > 0:
             raise InputError(f"{name} {value:g}: must be > 0")
@@ -507,7 +513,7 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
     mesh = SolidMesh().refined(mesh_factor)
     beam, solid, nodes = {}, {}, {}
     for d in depths:
-        beam[d] = first_of_each_kind(*bar_beam_modes(bar, d, options))
+        beam[d] = first_of_each_kind(*bar_beam_modes(bar, d, options, shear_coefficient=shear_coefficient))
         if progress:
             print(f"validate-crack: solid bar at depth {d:g} (gmsh + CalculiX)…", file=sys.stderr, flush=True)
         cracked, intact = solid_bar_modes(bar.length_m, bar.width_m, bar.thickness_m, d, bar.material,
@@ -516,8 +522,8 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
         solid[(d, "intact")] = first_of_each_kind(intact.frequencies_hz, intact.kinds)
         nodes[d] = cracked.n_nodes
     rows = compare_rows(depths, beam, solid)
-    return {"case": case, "crack_model": crack_model, "mesh_factor": mesh_factor,
-            "bar_mm": [length_mm, width_mm, thickness_mm], "angle_deg": angle_deg,
+    return {"case": case, "crack_model": crack_model, "shear_coefficient": shear_coefficient,
+            "mesh_factor": mesh_factor, "bar_mm": [length_mm, width_mm, thickness_mm], "angle_deg": angle_deg,
             "solid_nodes": {str(d): n for d, n in nodes.items()}, "rows": rows}
 
 
@@ -526,15 +532,17 @@ SINGLE_CYLINDER_MOUTH_OFFSET_M = 0.002  # keeps the slot's mouth off the section
 
 
 def _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress, edge_refinement,
-                              n_ordered=6) -> dict:
+                              shear_coefficient="cowper", n_ordered=6) -> dict:
     """The paper's single-cylinder crankshaft, crack in web element 5 (paper §5.3, Fig. 6)."""
+    from dataclasses import replace
+
     from .crack import CRACK_MODELS
     from .crankshaft import load_crankshaft
     from .mesh import build_mesh
     from .solid import SolidMesh, solid_crankshaft_modes
     from .validation import compare_rows, crankshaft_beam_modes, first_of_each_kind, single_cylinder_crack_site
 
-    beam_mesh = build_mesh(load_crankshaft(SINGLE_CYLINDER))
+    beam_mesh = build_mesh(replace(load_crankshaft(SINGLE_CYLINDER), shear_coefficient=shear_coefficient))
     options = CRACK_MODELS[crack_model]
     solid_mesh = SolidMesh(edge_ratio=edge_refinement).refined(mesh_factor)
     beam, solid, nodes, ordered = {}, {}, {}, {}
@@ -562,7 +570,8 @@ def _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progres
              "beam_drop_pct": 100.0 * (1.0 - bf[i] / b0[i]),
              "solid_drop_pct": 100.0 * (1.0 - cracked.frequencies_hz[i] / intact.frequencies_hz[i])}
             for i in range(min(n_ordered, bf.size, cracked.frequencies_hz.size))]
-    return {"case": "single-cylinder", "crack_model": crack_model, "mesh_factor": mesh_factor,
+    return {"case": "single-cylinder", "crack_model": crack_model, "shear_coefficient": shear_coefficient,
+            "mesh_factor": mesh_factor,
             "edge_refinement": edge_refinement,
             "crack": {"element": 5, "cracked_end": "i", "mouth": "outer face", "lean": "toward the pin",
                       "mouth_offset_mm": SINGLE_CYLINDER_MOUTH_OFFSET_M * 1e3},
@@ -596,14 +605,15 @@ def _cmd_validate_crack(args) -> int:
     out = run_validate_crack(args.case, parse_depths(args.depths), args.mesh_factor, args.workdir,
                              args.crack_model, progress=not args.json, width_mm=args.width_mm,
                              thickness_mm=args.thickness_mm, length_mm=args.length_mm,
-                             edge_refinement=args.edge_refinement, angle_deg=args.angle_deg)
+                             edge_refinement=args.edge_refinement, angle_deg=args.angle_deg,
+                             shear_coefficient=args.shear_coefficient)
     if args.plot:
         _plot_validation(out, args.plot)
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"crack element vs solid ({out['case']}, crack model {out['crack_model']}, mesh factor "
-          f"{out['mesh_factor']:g})")
+    print(f"crack element vs solid ({out['case']}, crack model {out['crack_model']}, shear coefficient "
+          f"{out['shear_coefficient']}, mesh factor {out['mesh_factor']:g})")
     print(f"{'a/h':>5}  {'mode':<11} {'beam Hz':>9} {'solid Hz':>9} {'error':>7} {'beam drop':>10} "
           f"{'solid drop':>10} {'ratio':>6}")
     for r in out["rows"]:
@@ -858,6 +868,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "before 2026-12-17; bars have no such edges)")
     p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
                    help=CRACK_MODEL_HELP)
+    p.add_argument("--shear-coefficient", choices=("cowper", "hutchinson"), default="cowper",
+                   help="the beam model's Timoshenko shear coefficient: Cowper's (physics.md D2) or "
+                        "Hutchinson's aspect-dependent one (J. Appl. Mech. 2001), which puts the 70 × 41 "
+                        "bar's intact bending frequencies within 0.2%% of the solid's")
     p.add_argument("--workdir", default="runs/validate-crack", help="CalculiX input/output files")
     p.add_argument("--plot", metavar="FILE.png", help="plot frequency drops against depth")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

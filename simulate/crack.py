@@ -402,23 +402,23 @@ def strip_rotation_compliance(width_m: float, thickness_m: float, material: Mate
 # torque the crack sheds near the short sides comes back through the ligament of every strip, which
 # independent strips cannot see. C3D10 bars (gmsh + CalculiX, ν = 0.3, h = 41 mm, 0.3 mm slot, the
 # bar check's mesh rules), unit torque, cracked − intact on one mesh; rows w/h = TORSION_SOLID_RATIOS,
-# columns a_r = TORSION_SOLID_DEPTHS. Entries at a_r ≤ 0.3 are Richardson-extrapolated from slot
-# meshes 1× and 2× (order 1.43, measured on three slot meshes; the base mesh is 4% low at 0.05, 1% at
-# 0.3), those at a_r ≥ 0.4 are the base mesh's (≈ 0.7% low). Regenerate with
+# columns a_r = TORSION_SOLID_DEPTHS. Every entry is Richardson-extrapolated from slot meshes 1× and
+# 2× (order 1.43, measured on three slot meshes; the base mesh is 4% low at 0.05, 1% at 0.3, 0.4–0.8%
+# at 0.4–0.6). Regenerate with
 # python benchmarks/torsion_crack_table.py --depths 0.05,0.1,0.2,0.3 --richardson 1.43 and
-# python benchmarks/torsion_crack_table.py --depths 0.4,0.5,0.6.
+# python benchmarks/torsion_crack_table.py --depths 0.4,0.5,0.6 --richardson 1.43.
 TORSION_SOLID_RATIOS = np.array([1.0, 1.5, 2.0, 3.0, 4.0])
 TORSION_SOLID_DEPTHS = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
-TORSION_SOLID_FACTORS_45 = np.array([[1.2797, 1.1860, 1.2104, 1.2583, 1.2453, 1.1638, 1.0156],
-                                     [1.2747, 1.1688, 1.1648, 1.2118, 1.2388, 1.2308, 1.1559],
-                                     [1.2692, 1.1603, 1.1435, 1.1821, 1.2170, 1.2363, 1.2051],
-                                     [1.2658, 1.1552, 1.1271, 1.1530, 1.1850, 1.2173, 1.2205],
-                                     [1.2656, 1.1528, 1.1183, 1.1367, 1.1642, 1.1965, 1.2098]])
-TORSION_SOLID_FACTORS_0 = np.array([[1.2220, 1.1914, 1.3111, 1.5083, 1.7201, 1.9708, 2.2509],
-                                    [1.2092, 1.1553, 1.2171, 1.3554, 1.5287, 1.7604, 2.0423],
-                                    [1.2039, 1.1400, 1.1759, 1.2798, 1.4171, 1.6081, 1.8471],
-                                    [1.1972, 1.1296, 1.1411, 1.2097, 1.3046, 1.4394, 1.6102],
-                                    [1.1958, 1.1239, 1.1231, 1.1745, 1.2475, 1.3524, 1.4850]])
+TORSION_SOLID_FACTORS_45 = np.array([[1.2797, 1.1860, 1.2104, 1.2583, 1.2546, 1.1726, 1.0224],
+                                     [1.2747, 1.1688, 1.1648, 1.2118, 1.2469, 1.2377, 1.1632],
+                                     [1.2692, 1.1603, 1.1435, 1.1821, 1.2238, 1.2434, 1.2115],
+                                     [1.2658, 1.1552, 1.1271, 1.1530, 1.1921, 1.2234, 1.2258],
+                                     [1.2656, 1.1528, 1.1183, 1.1367, 1.1702, 1.2016, 1.2147]])
+TORSION_SOLID_FACTORS_0 = np.array([[1.2220, 1.1914, 1.3111, 1.5083, 1.7368, 1.9879, 2.2750],
+                                    [1.2092, 1.1553, 1.2171, 1.3554, 1.5413, 1.7735, 2.0594],
+                                    [1.2039, 1.1400, 1.1759, 1.2798, 1.4273, 1.6180, 1.8604],
+                                    [1.1972, 1.1296, 1.1411, 1.2097, 1.3126, 1.4474, 1.6188],
+                                    [1.1958, 1.1239, 1.1231, 1.1745, 1.2541, 1.3587, 1.4918]])
 
 
 def torsion_solid_spline(width_m: float, thickness_m: float, angle_deg: float):
@@ -781,9 +781,12 @@ def equilibrium_matrix(length_m: float, cracked_end: str) -> np.ndarray:
 
 def cracked_element_stiffness(length_m: float, width_m: float, thickness_m: float, depth_ratio: float,
                               material: Material, cracked_end: str, mouth_sign: int, lean_sign: int,
-                              options: CrackModelOptions = CrackModelOptions()) -> np.ndarray:
-    """Local 12×12 K'_ec = T (C0 + C̄)⁻¹ Tᵀ of a rectangular element with a slant crack (Eq. 10)."""
-    section = rectangle_section(width_m, thickness_m, material.poisson_ratio)
+                              options: CrackModelOptions = CrackModelOptions(),
+                              shear_coefficient: str = "cowper") -> np.ndarray:
+    """Local 12×12 K'_ec = T (C0 + C̄)⁻¹ Tᵀ of a rectangular element with a slant crack (Eq. 10).
+
+    ``shear_coefficient`` names the section's (``rectangle_section``) in C0, the uncracked part."""
+    section = rectangle_section(width_m, thickness_m, material.poisson_ratio, shear_coefficient)
     c0 = cantilever_flexibility(length_m, section, material, cracked_end, options.c0_shear)
     c_bar = crack_flexibility(width_m, thickness_m, depth_ratio, material, mouth_sign, lean_sign, options)
     t = equilibrium_matrix(length_m, cracked_end)
@@ -792,7 +795,8 @@ def cracked_element_stiffness(length_m: float, width_m: float, thickness_m: floa
 
 
 def mouth_stress_row(length_m: float, width_m: float, thickness_m: float, material: Material,
-                     cracked_end: str, mouth_sign: int, c0_shear: bool = True) -> np.ndarray:
+                     cracked_end: str, mouth_sign: int, c0_shear: bool = True,
+                     shear_coefficient: str = "cowper") -> np.ndarray:
     """r (12,) with r·q'_e = F_x/A + 6 s_f M_y/(wh²): the closed-state normal stress at the mouth.
 
     Q = C0⁻¹ Tᵀ q'_e are the loads at the cracked end in the closed state (D19). They are the
@@ -800,7 +804,7 @@ def mouth_stress_row(length_m: float, width_m: float, thickness_m: float, materi
     is +x', so the resultants are −Q. C̄ is quadratic in Q and does not care; this linear
     indicator does (physics.md D19 states it for c = j).
     """
-    section = rectangle_section(width_m, thickness_m, material.poisson_ratio)
+    section = rectangle_section(width_m, thickness_m, material.poisson_ratio, shear_coefficient)
     c0 = cantilever_flexibility(length_m, section, material, cracked_end, c0_shear)
     t = equilibrium_matrix(length_m, cracked_end)
     pick = np.zeros(6)

@@ -9,6 +9,7 @@ File layout (see ``data/crankshafts/paper_4cyl.toml`` for a complete, commented 
 
     name = "…"
     engine = "../engines/NAME.toml"      (optional: the engine file, relative to this file)
+    shear_coefficient = "cowper"         (optional: "cowper", physics.md D2, or "hutchinson")
     [material]           youngs_modulus_gpa, poisson_ratio, density_kg_m3
     [sections.NAME]      shape = "circle" (diameter_mm) | "rectangle" (width_mm, thickness_mm)
     [webs]               NAME = [{section, length_mm[, elements]}, …]   journal → pin
@@ -30,7 +31,7 @@ from pathlib import Path
 
 from .errors import InputError
 from .tomlread import Table, read_toml
-from .sections import Material, SectionProperties, circle_section, rectangle_section
+from .sections import SHEAR_COEFFICIENTS, Material, SectionProperties, circle_section, rectangle_section
 
 MM = 1e-3
 SHAFT_POSITIONS = ("start", "middle", "end")
@@ -50,10 +51,10 @@ class Section:
     width_m: float | None = None
     thickness_m: float | None = None
 
-    def properties(self, material: Material) -> SectionProperties:
+    def properties(self, material: Material, shear_coefficient: str = "cowper") -> SectionProperties:
         if self.shape == "circle":
-            return circle_section(self.diameter_m, material.poisson_ratio)
-        return rectangle_section(self.width_m, self.thickness_m, material.poisson_ratio)
+            return circle_section(self.diameter_m, material.poisson_ratio, shear_coefficient)
+        return rectangle_section(self.width_m, self.thickness_m, material.poisson_ratio, shear_coefficient)
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,7 @@ class Crankshaft:
     bearings: tuple[Bearing, ...]
     source: str = ""
     engine_path: Path | None = None  # the engine this crankshaft belongs to, if the file names one
+    shear_coefficient: str = "cowper"  # every section's Timoshenko coefficient (sections.SHEAR_COEFFICIENTS)
 
     def section(self, name: str) -> Section:
         for s in self.sections:
@@ -168,7 +170,13 @@ def parse_crankshaft(data: dict, where: str = "crankshaft", base_dir: Path | Non
     )
     mat.done()
 
+    shear_coefficient = top.text("shear_coefficient", "cowper", choices=SHEAR_COEFFICIENTS)
     sections = _read_sections(top.table("sections"))
+    for section in sections:  # a section outside the coefficient's range fails here, by name
+        try:
+            section.properties(material, shear_coefficient)
+        except InputError as err:
+            raise InputError(f"sections.{section.name}: {err}") from None
     section_names = {s.name for s in sections}
     webs = _read_webs(top.table("webs", {}), section_names)
 
@@ -194,7 +202,8 @@ def parse_crankshaft(data: dict, where: str = "crankshaft", base_dir: Path | Non
                 raise InputError(f"{where}: {kind}[{i}].label = {item.label!r}: duplicate label")
             seen.add(item.label)
     top.done()
-    return Crankshaft(name, material, sections, tuple(members), lumped, bearings, source, engine_path)
+    return Crankshaft(name, material, sections, tuple(members), lumped, bearings, source, engine_path,
+                      shear_coefficient)
 
 
 def _read_sections(t: Table) -> tuple[Section, ...]:

@@ -33,10 +33,13 @@ class BarCase:
 
 def bar_beam_modes(case: BarCase, depth_ratio: float, options: CrackModelOptions = CALIBRATED,
                    elements_per_half: int = 20, crack_element_m: float = 0.005,
-                   count: int = 12) -> tuple[np.ndarray, list[str]]:
-    """Free–free elastic frequencies and kinds of the beam model of the slotted bar."""
+                   count: int = 12, shear_coefficient: str = "cowper") -> tuple[np.ndarray, list[str]]:
+    """Free–free elastic frequencies and kinds of the beam model of the slotted bar.
+
+    ``shear_coefficient`` ("cowper" | "hutchinson", ``rectangle_section``) sets the half-bars'
+    and the crack element's Timoshenko coefficient."""
     mat, w, h, length = case.material, case.width_m, case.thickness_m, case.length_m
-    sec = rectangle_section(w, h, mat.poisson_ratio)
+    sec = rectangle_section(w, h, mat.poisson_ratio, shear_coefficient)
     e, g, rho = mat.youngs_modulus_pa, mat.shear_modulus_pa, mat.density_kg_m3
     n_nodes = 2 * elements_per_half + 1 + 2 * elements_per_half + 1
     k = np.zeros((6 * n_nodes, 6 * n_nodes))
@@ -52,7 +55,8 @@ def bar_beam_modes(case: BarCase, depth_ratio: float, options: CrackModelOptions
     for el in range(elements_per_half):
         add(2 * el, timoshenko3_stiffness(left, sec, e, g), timoshenko3_mass(left, sec, rho))
     mid = 2 * elements_per_half
-    add(mid, cracked_element_stiffness(crack_element_m, w, h, depth_ratio, mat, "i", -1, 1, options),
+    add(mid, cracked_element_stiffness(crack_element_m, w, h, depth_ratio, mat, "i", -1, 1, options,
+                                       shear_coefficient),
         beam2_mass(crack_element_m, sec, rho))
     for el in range(elements_per_half):
         add(mid + 1 + 2 * el, timoshenko3_stiffness(right, sec, e, g), timoshenko3_mass(right, sec, rho))

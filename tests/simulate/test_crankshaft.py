@@ -133,6 +133,14 @@ BAD_CASES = {
                                        ["bearing", "unknown key"]),
     "no members": (lambda t: t.split("[[members]]")[0], ["members", "missing"]),
     "not TOML": (lambda t: t.replace("[sections]", "[sections"), ["not valid TOML"]),
+    "unknown shear coefficient": (lambda t: t.replace('name = "one-throw test shaft"',
+                                                      'name = "one-throw test shaft"\nshear_coefficient = "coper"'),
+                                  ["shear_coefficient", "must be one of"]),
+    "section outside Hutchinson's range": (
+        lambda t: t.replace('name = "one-throw test shaft"',
+                            'name = "one-throw test shaft"\nshear_coefficient = "hutchinson"')
+                   .replace("width_mm = 60.0, thickness_mm = 20.0", "width_mm = 90.0, thickness_mm = 20.0"),
+        ["sections.web", "hutchinson", "outside its range"]),
 }
 
 
@@ -159,3 +167,28 @@ def test_missing_file_is_one_line(tmp_path, capsys):
     assert main(["modes", "--crankshaft", str(tmp_path / "absent.toml")]) == 2
     err = capsys.readouterr().err
     assert "cannot read crankshaft file" in err and err.count("\n") == 1
+
+
+def test_shear_coefficient_reaches_every_element_and_only_the_shear_terms(tmp_path):
+    """``shear_coefficient = "hutchinson"`` changes the model's shear terms and nothing else;
+    the default is physics.md D2's Cowper, bit for bit."""
+    import numpy as np
+
+    from simulate.assembly import assemble
+    from simulate.mesh import build_mesh
+    from simulate.sections import hutchinson_shear_factor_rectangle
+
+    plain = load_crankshaft(write(tmp_path, MINIMAL))
+    cowper = load_crankshaft(write(tmp_path, MINIMAL.replace(
+        'name = "one-throw test shaft"', 'name = "one-throw test shaft"\nshear_coefficient = "cowper"'), "c.toml"))
+    hutch = load_crankshaft(write(tmp_path, MINIMAL.replace(
+        'name = "one-throw test shaft"', 'name = "one-throw test shaft"\nshear_coefficient = "hutchinson"'), "h.toml"))
+    assert plain.shear_coefficient == "cowper" and hutch.shear_coefficient == "hutchinson"
+    k = {name: assemble(build_mesh(c), "free").stiffness.toarray() for name, c in
+         (("plain", plain), ("cowper", cowper), ("hutchinson", hutch))}
+    m = {name: assemble(build_mesh(c), "free").mass.toarray() for name, c in (("plain", plain), ("hutchinson", hutch))}
+    assert np.array_equal(k["plain"], k["cowper"])
+    assert np.array_equal(m["plain"], m["hutchinson"])  # inertia does not depend on the coefficient
+    assert not np.allclose(k["plain"], k["hutchinson"], rtol=1e-6, atol=0)
+    web = hutch.section("web").properties(hutch.material, "hutchinson")
+    assert web.shear_factor_z == hutchinson_shear_factor_rectangle(0.020, 0.060, 0.3)

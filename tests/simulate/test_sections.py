@@ -4,11 +4,14 @@ import math
 
 import pytest
 
+from simulate.errors import InputError
 from simulate.paper import TABLE4_ALPHA_PRIME, TABLE4_XI_CORRECTED
 from simulate.sections import (
     circle_section,
     cowper_shear_factor_circle,
     cowper_shear_factor_rectangle,
+    hutchinson_shear_factor_circle,
+    hutchinson_shear_factor_rectangle,
     rectangle_section,
     st_venant_alpha_prime,
     st_venant_beta,
@@ -49,6 +52,46 @@ def test_rectangle_properties_and_axes():
 def test_cowper_factors():
     assert cowper_shear_factor_circle(0.3) == pytest.approx(6 * 1.3 / 8.8)
     assert cowper_shear_factor_rectangle(0.3) == pytest.approx(13 / 15.3)
+
+
+@pytest.mark.parametrize("ratio", [0.25, 1.0, 1.71, 3.0, 4.0])
+def test_hutchinson_rectangle_is_five_sixths_without_poisson_effect(ratio):
+    # ν = 0: no anticlastic coupling, every rectangle gives the classical 5/6 (Hutchinson 2001).
+    assert hutchinson_shear_factor_rectangle(1.0, ratio, 0.0) == pytest.approx(5 / 6, rel=1e-12)
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.25, 0.3, 0.45])
+def test_hutchinson_rectangle_narrow_limit(nu):
+    # A section narrow across the shear is a plane-stress strip: 5(1+ν)/(6+5ν), the value Stephen
+    # (J. Appl. Mech. 2001, discussion of Hutchinson) calls the accepted best for thin rectangles.
+    assert hutchinson_shear_factor_rectangle(1.0, 1e-4, nu) == pytest.approx(5 * (1 + nu) / (6 + 5 * nu), rel=1e-6)
+
+
+def test_hutchinson_square_and_the_web_section():
+    s = rectangle_section(0.05, 0.05, 0.3, "hutchinson")
+    assert s.shear_factor_y == s.shear_factor_z  # a square has one coefficient
+    web = rectangle_section(0.070, 0.041, 0.3, "hutchinson")
+    # Shear through the thickness of a section wider than deep is stiffer than a strip's
+    # (anticlastic coupling), shear along the width close to the strip's 0.8667.
+    assert web.shear_factor_z > s.shear_factor_z > web.shear_factor_y > 5 * 1.3 / 7.5 - 1e-3
+    assert rectangle_section(0.070, 0.041, 0.3).shear_factor_z == cowper_shear_factor_rectangle(0.3)
+
+
+def test_hutchinson_circle_without_poisson_effect_is_cowpers():
+    # Both reduce to 6/7 at ν = 0; for ν > 0 Hutchinson's is the larger:
+    # (1+ν)(7+6ν) = 7+13ν+6ν² > 7+12ν+4ν².
+    assert hutchinson_shear_factor_circle(0.0) == pytest.approx(cowper_shear_factor_circle(0.0), rel=1e-15)
+    assert hutchinson_shear_factor_circle(0.3) > cowper_shear_factor_circle(0.3)
+    assert circle_section(0.048, 0.3, "hutchinson").shear_factor_y == hutchinson_shear_factor_circle(0.3)
+
+
+def test_shear_coefficient_bad_names_and_range():
+    with pytest.raises(InputError, match="shear_coefficient: unknown 'timoshenko'"):
+        rectangle_section(0.07, 0.041, 0.3, "timoshenko")
+    with pytest.raises(InputError, match="outside its range"):
+        rectangle_section(0.100, 0.020, 0.3, "hutchinson")  # 5× wider than deep: near the pole
+    with pytest.raises(InputError, match="outside its range"):
+        rectangle_section(0.020, 0.100, 0.3, "hutchinson")  # the same, shear along the width
 
 
 @pytest.mark.parametrize("r", sorted(SERIES_TABLE))

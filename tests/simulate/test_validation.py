@@ -133,3 +133,58 @@ def test_single_cylinder_mesh_is_graded_at_the_reentrant_shaft_web_edges():
     # The longest edge of a tet on the edge spans sizes growing away from it (size/4 at the edge,
     # + (1 − 1/4)·size per 2·size of distance): ≈ 2× the size at the edge, against ≈ size ungraded.
     assert h4 < 0.5 * h1 and h4 < 2.5 * size / 4
+
+
+REFERENCE = Path(__file__).resolve().parents[2] / "benchmarks" / "solid_reference"
+
+
+def _solid_intact(folder: str) -> tuple[np.ndarray, list[str]]:
+    """The intact bar's modes as CalculiX solved them (committed cache of validate-crack)."""
+    import json
+
+    path = next((REFERENCE / folder).glob("*_a0.000_*.json"))
+    modes = json.loads(path.read_text())["modes"][0]
+    return np.array(modes["frequencies_hz"]), modes["kinds"]
+
+
+def test_hutchinson_coefficient_matches_the_solid_bars_bending_frequencies():
+    """The uncracked 400 × 70 × 41 bar: the first four x–z bending frequencies of a C3D10 solid
+    against the Timoshenko beam with Cowper's and with Hutchinson's coefficient."""
+    solid_f, solid_k = _solid_intact("mesh1")
+    solid = solid_f[[k == "bending_xz" for k in solid_k]][:4]
+    errors = {}
+    for name in ("cowper", "hutchinson"):
+        f, kinds = bar_beam_modes(BarCase(), 0.0, shear_coefficient=name, count=16)
+        beam = np.array([x for x, k in zip(f, kinds) if k == "bending_xz"][:4])
+        errors[name] = np.abs(beam / solid - 1)
+    assert errors["hutchinson"].max() < 0.0025
+    assert errors["cowper"][2:].min() > 0.004  # Cowper's modes 3 and 4 are 0.45–0.53% low
+    assert np.all(errors["hutchinson"][1:] < errors["cowper"][1:])
+
+
+@pytest.mark.parametrize("json_name", ["validate_bar_default_mesh1.json", "validate_bar_phi0_default_mesh1.json",
+                                       "validate_bar_default_mesh1.4.json", "validate_bar100x25_default_mesh1.json"])
+def test_default_element_with_hutchinson_half_bars_meets_the_bar_acceptance(json_name):
+    """Issue 4's bar clause, against the committed CalculiX results: with half-bars whose intact
+    bending frequencies match the solid's, the default crack element's drop is within 10% of the
+    solid's for every mode kind and depth 0.1–0.4, and every frequency within 1%."""
+    import json
+    from dataclasses import replace
+
+    from simulate.crack import CALIBRATED
+
+    solid = json.loads((REFERENCE / json_name).read_text())
+    bar = BarCase(*(x * 1e-3 for x in solid["bar_mm"]))
+    options = replace(CALIBRATED, angle_deg=solid["angle_deg"])
+    base = first_of_each_kind(*bar_beam_modes(bar, 0.0, options, shear_coefficient="hutchinson"))
+    checked = 0
+    for row in solid["rows"][1:]:
+        beam = first_of_each_kind(*bar_beam_modes(bar, row["depth_ratio"], options,
+                                                  shear_coefficient="hutchinson"))
+        for mode in row["modes"]:
+            kind = mode["kind"]
+            assert beam[kind] == pytest.approx(mode["solid_hz"], rel=0.01)
+            ratio = (100 * (1 - beam[kind] / base[kind])) / mode["solid_drop_pct"]
+            assert 0.9 <= ratio <= 1.1, (row["depth_ratio"], kind, ratio)
+            checked += 1
+    assert checked >= 8
