@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, SolverError
+from .sections import SHEAR_COEFFICIENTS
 
 PROG = "crankcrack"
 # The names of simulate.crack.CRACK_MODELS (kept here so --help does not import scipy).
@@ -484,8 +485,6 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
             raise InputError(f"--depths: {d:g} must be in [0, 0.6] for the solid check")
     if not 1.0 <= edge_refinement <= 16.0:
         raise InputError(f"--edge-refinement {edge_refinement:g}: must be in [1, 16]")
-    from .sections import SHEAR_COEFFICIENTS
-
     if shear_coefficient not in SHEAR_COEFFICIENTS:
         raise InputError(f"--shear-coefficient {shear_coefficient!r}: expected one of {', '.join(SHEAR_COEFFICIENTS)}")
     if angle_deg != 45.0 and case != "bar":
@@ -868,7 +867,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "before 2026-12-17; bars have no such edges)")
     p.add_argument("--crack-model", choices=tuple(CRACK_MODEL_NAMES), default="default",
                    help=CRACK_MODEL_HELP)
-    p.add_argument("--shear-coefficient", choices=("cowper", "hutchinson"), default="cowper",
+    p.add_argument("--shear-coefficient", choices=SHEAR_COEFFICIENTS, default="cowper",
                    help="the beam model's Timoshenko shear coefficient: Cowper's (physics.md D2) or "
                         "Hutchinson's aspect-dependent one (J. Appl. Mech. 2001), which puts the 70 × 41 "
                         "bar's intact bending frequencies within 0.2%% of the solid's")

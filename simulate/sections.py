@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -95,7 +96,11 @@ def hutchinson_shear_factor_rectangle(depth_m: float, width_m: float, poisson_ra
         raise InputError(f"shear_coefficient hutchinson: a rectangle {width_m * 1e3:g} mm wide across the shear "
                          f"and {depth_m * 1e3:g} mm deep along it (ratio {ratio:.3g}) is outside its range "
                          f"(0, {HUTCHINSON_MAX_WIDTH_RATIO:g}]; use cowper")
-    nu = poisson_ratio
+    return _hutchinson_rectangle(float(ratio), float(poisson_ratio))
+
+
+@lru_cache(maxsize=256)  # the assembly asks for each web section once per element
+def _hutchinson_rectangle(ratio: float, nu: float) -> float:
     a, b = 1.0, ratio  # k depends on b/a only
     n_pi = _HUTCHINSON_TERMS * math.pi
     series = np.sum(16.0 * nu**2 * b**5 * (n_pi * a - b * np.tanh(n_pi * a / b))
