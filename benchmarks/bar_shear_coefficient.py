@@ -20,12 +20,17 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import sys
+
 import numpy as np
 
 import simulate.crack as cr
 import simulate.validation as validation
 from simulate.sections import cowper_shear_factor_rectangle, rectangle_section
-from simulate.validation import BarCase, bar_beam_modes, first_of_each_kind
+from simulate.validation import BarCase, bar_beam_modes
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bar_entry_sensitivity import drop_ratios  # noqa: E402
 
 REFERENCE = Path(__file__).resolve().parent / "solid_reference"
 CASES = {45.0: ("mesh1", "validate_bar_default_mesh1.json"), 0.0: ("mesh1_phi0", "validate_bar_phi0_default_mesh1.json")}
@@ -46,18 +51,6 @@ def with_shear_factor_z(k_z: float | None):
     return section
 
 
-def axial_ratios(options, rows) -> list[float]:
-    bar = BarCase()
-    base = first_of_each_kind(*bar_beam_modes(bar, 0.0, options))
-    out = []
-    for row in rows[1:]:
-        beam = first_of_each_kind(*bar_beam_modes(bar, row["depth_ratio"], options))
-        solid = next((m for m in row["modes"] if m["kind"] == "axial"), None)
-        out.append(float("nan") if solid is None else
-                   100 * (1 - beam["axial"] / base["axial"]) / solid["solid_drop_pct"])
-    return out
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--crack-model", default="default", choices=tuple(cr.CRACK_MODELS))
@@ -66,8 +59,7 @@ def main():
     lines = [(f"k_z = {f:.2f} × Cowper", f * cowper) for f in (0.90, 0.95, 1.00, 1.05)] + [("Hutchinson", None)]
     for angle, (folder, name) in CASES.items():
         solid_xz = intact_solid_bending_xz(folder)
-        rows = json.loads((REFERENCE / name).read_text())["rows"]
-        depths = [r["depth_ratio"] for r in rows[1:]]
+        depths = [r["depth_ratio"] for r in json.loads((REFERENCE / name).read_text())["rows"][1:]]
         options = replace(cr.CRACK_MODELS[args.crack_model], angle_deg=angle)
         print(f"\n70 × 41 bar, {angle:g}° slot, {args.crack_model} element: intact x–z bending modes 1–4, "
               "beam ÷ solid − 1 (%) | axial drop ratio at a/h " + " / ".join(f"{d:g}" for d in depths))
@@ -78,7 +70,8 @@ def main():
                 f, kinds = bar_beam_modes(BarCase(), 0.0, options, count=16)
                 beam_xz = np.array([x for x, k in zip(f, kinds) if k == "bending_xz"][:4])
                 errors = " ".join(f"{e:+.2f}" for e in 100 * (beam_xz / solid_xz - 1))
-                ratios = " / ".join("—" if np.isnan(r) else f"{r:.2f}" for r in axial_ratios(options, rows))
+                axial = [by_kind.get("axial") for _, by_kind in drop_ratios(options, REFERENCE / name)]
+                ratios = " / ".join("—" if r is None else f"{r:.2f}" for r in axial)
                 print(f"  {label:<20} {errors}  |  {ratios}")
         finally:
             validation.rectangle_section, cr.rectangle_section = original
