@@ -29,8 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # Which functions' cumulative time makes up each stage of one sample.
 STAGES = {
-    "set-up: scatter, assembly, loads": ("sample_case", "assemble_run"),
-    "set-up: modes, reduction, state space": ("closed_modes", "reduce_model", "state_space"),
+    "set-up: scatter, assembly, loads": ("sample_case", "assemble_states", "engine_load"),
+    "set-up: modes, reduction, state space": ("closed_modes", "reduce_model", "state_eigen", "state_space"),
     "time stepping (settle + analysed cycle)": ("advance_cycle",),
     "spectra: exact lines, noise": ("_finish_lines", "_line_spectra", "add_noise", "_channel_signals"),
 }
@@ -92,7 +92,7 @@ def main():
         accounted = 0.0
         for stage, names in STAGES.items():
             t = sum(cumulative.get(n, 0.0) for n in names)
-            if "assemble_run" in names:  # the eigensolution runs inside assemble_run (Rayleigh fit)
+            if "assemble_states" in names:  # the eigensolution runs inside it (Rayleigh fit)
                 t -= cumulative.get("closed_modes", 0.0)
             accounted += t
             print(f"  {stage:42s} {t / len(draws):7.3f} s  {100 * t / total:5.1f}%")

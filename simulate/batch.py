@@ -4,7 +4,9 @@
 only as workers free up) and yields one :class:`CaseResult` per case, in the cases' order. Cases
 run in chunks of ``chunk_size`` on a pool of ``workers`` processes (``workers=1``: in this
 process); at most two chunks per worker are in flight, so memory does not grow with the batch.
-Each case runs the fast solver (:func:`simulate.fast.run_fast`) or the reference one.
+Each case runs the fast solver (:func:`simulate.fast.run_fast`) or the reference one; in the fast
+one, consecutive cases of a chunk that differ only in their operating point share the set-up
+(assembly, eigensolution, reduction: :class:`simulate.fast.FastModelCache`), with the same bits.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 from .assembly import Crack
 from .crankshaft import Crankshaft
 from .engine import Engine
-from .fast import FastSettings, run_fast
+from .fast import FastModelCache, FastSettings, run_fast
 from .loads import OperatingPoint
 from .simulation import SolverSettings, run_simulation
 from .spectra import CHANNELS
@@ -51,9 +53,10 @@ class CaseResult:
     signal_step_s: float | None = None
 
 
-def _run_one(index: int, case: Case, solver: str, fast: FastSettings, keep_signals: bool) -> CaseResult:
+def _run_one(index: int, case: Case, solver: str, fast: FastSettings, keep_signals: bool,
+             cache: FastModelCache | None = None) -> CaseResult:
     if solver == "fast":
-        r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, fast)
+        r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, fast, cache)
     else:
         r = run_simulation(case.crankshaft, case.engine, case.point, case.crack, case.settings)
     return CaseResult(
@@ -69,7 +72,8 @@ def _run_one(index: int, case: Case, solver: str, fast: FastSettings, keep_signa
 
 def _run_chunk(chunk: list[tuple[int, Case]], solver: str, fast: FastSettings,
                keep_signals: bool) -> list[CaseResult]:
-    return [_run_one(i, case, solver, fast, keep_signals) for i, case in chunk]
+    cache = FastModelCache()  # cases of a chunk on one crankshaft, engine and crack share the set-up
+    return [_run_one(i, case, solver, fast, keep_signals, cache) for i, case in chunk]
 
 
 def simulate_batch(cases: Iterable[Case], solver: str = "fast", fast: FastSettings = FastSettings(),

@@ -1,17 +1,21 @@
 """Fast breathing-crack solver: exact piecewise propagation in a reduced modal basis (issue 5).
 
 The reference (:mod:`simulate.transient`) integrates the full model with HHT-α. Here, per
-simulation:
+crankshaft and crack (the set-up, :func:`prepare_fast_model`; cases that differ only in their
+operating point share it through a :class:`FastModelCache`) and then per operating point:
 
 1. **Reduction.** Closed-state modes up to ``cutoff_hz`` plus static-correction (residual
    flexibility) vectors for everything the truncated modes would otherwise answer quasi-statically:
    the range of the crack's stiffness change K_b − K_a (rank ≤ 6, on the crack element's dofs),
-   the engine load's spatial patterns, its static part and the switching vector g. One
-   Rayleigh–Ritz solve makes the basis Ψ M-orthonormal; the rigid-body modes (rotation about X,
-   axial translation with bearings) are kept apart: the crack and the bearings do not see them.
+   the directions every engine load lies in whatever the operating point
+   (:func:`simulate.loads.load_directions`: pin forces, centrifugal load, load torque) and the
+   switching vector g. One Rayleigh–Ritz solve makes the basis Ψ M-orthonormal; the rigid-body
+   modes (rotation about X, axial translation with bearings) are kept apart: the crack and the
+   bearings do not see them.
    In Ψ both crack states are exact projections, K_b = K_a + (rank ≤ 6).
 2. **Exact propagation.** Each state s is the first-order system ż = A_s z + B f(t) with
-   z = (q, q̇); with A_s = V_s Λ_s V_s⁻¹ and the load's half-order series, its periodic particular
+   z = (q, q̇); A_s = V_s Λ_s V_s⁻¹ is part of the set-up (:func:`state_eigen`). With the load's
+   half-order series (per operating point, :func:`state_space`), its periodic particular
    solution is known in closed form (one division per mode and harmonic), and between crack
    switches the departure from it evolves as h(t) = e^{Λ_s (t − t₀)} h(t₀): no time-step error at
    all. Switch times are located on the exact g(t) (Newton in a bracket); at a switch the state
@@ -116,10 +120,24 @@ def closed_modes(stiffness, mass, cutoff_hz: float) -> tuple[np.ndarray, np.ndar
     return sla.eigh(k, m, subset_by_value=(-np.inf, (2 * math.pi * cutoff_hz) ** 2))
 
 
-def reduce_model(mass, stiffness: tuple, damping: tuple, load, switch_vector: np.ndarray | None,
+def load_pattern_directions(load) -> np.ndarray:
+    """Directions spanning one load's spatial patterns and its static part (n_dof, k): what the
+    reduction needs when nothing more is known of the load (matrix-level use). A crankshaft's
+    engine load has a span valid at every operating point, :func:`simulate.loads.load_directions`."""
+    n = load.static.size
+    patterns = np.zeros((n, 2 * load.coefficients.shape[1]))
+    patterns[load.dofs] = np.hstack([load.coefficients.real, load.coefficients.imag])
+    u, s, _ = np.linalg.svd(patterns[load.dofs], full_matrices=False)
+    dirs = np.zeros((n, int(np.sum(s > 1e-12 * s.max())) + 1))
+    dirs[load.dofs, :-1] = u[:, : dirs.shape[1] - 1]
+    dirs[:, -1] = load.static
+    return dirs
+
+
+def reduce_model(mass, stiffness: tuple, damping: tuple, load_dirs: np.ndarray, switch_vector: np.ndarray | None,
                  rigid: np.ndarray, cutoff_hz: float, dashpots=None, modes=None) -> ReducedModel:
-    """Closed-state modes ≤ cutoff + static corrections (crack, load, static load, g, the dofs of
-    non-proportional ``dashpots``), Ritz-solved."""
+    """Closed-state modes ≤ cutoff + static corrections (crack, the load's directions
+    ``load_dirs`` (n_dof, k), g, the dofs of non-proportional ``dashpots``), Ritz-solved."""
     m = sp.csr_matrix(mass)
     k_a, k_b = (sp.csr_matrix(k) for k in stiffness)
     n = m.shape[0]
@@ -134,13 +152,7 @@ def reduce_model(mass, stiffness: tuple, damping: tuple, load, switch_vector: np
         block = delta[:, cols].toarray()
         u, s, _ = np.linalg.svd(block, full_matrices=False)
         rhs.append(u[:, s > 1e-10 * s.max()] if s.size and s.max() > 0 else np.zeros((n, 0)))
-    patterns = np.zeros((n, 2 * load.coefficients.shape[1]))
-    patterns[load.dofs] = np.hstack([load.coefficients.real, load.coefficients.imag])
-    u, s, _ = np.linalg.svd(patterns[load.dofs], full_matrices=False)
-    load_dirs = np.zeros((n, int(np.sum(s > 1e-12 * s.max()))))
-    load_dirs[load.dofs] = u[:, : load_dirs.shape[1]]
-    rhs.append(load_dirs)
-    rhs.append(load.static[:, None])
+    rhs.append(np.asarray(load_dirs, float))
     # Non-proportional damping (the bearing dashpots) loads its dofs with D u̇: corrections there too.
     if dashpots is not None and sp.csr_matrix(dashpots).nnz:
         dash_cols = np.unique(sp.csr_matrix(dashpots).nonzero()[1])
@@ -219,22 +231,35 @@ def _conjugate_pairs(ev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(ev.imag >= 0.0), partner
 
 
-def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -> StateSpace:
+@dataclass(frozen=True, eq=False)
+class StateEigen:
+    """The part of :class:`StateSpace` that does not depend on the load: both states'
+    eigendecompositions, output and g rows, and the carry-over matrices of a switch."""
+
+    lam: tuple  # per state: every eigenvalue (2r,)
+    vec: tuple  # per state: V (2r, 2r)
+    vinv: tuple  # per state: V⁻¹
+    g_row: tuple  # per state: g in eigencoordinates (2r,)
+    out_hat_rows: tuple  # per state: (n_out, 2r) rows that turn ŵ into particular outputs
+    kept: tuple  # per state: the coordinates carried
+    partner: tuple  # per state: each index's conjugate partner
+    t_full: tuple  # per state s: V_{1−s}⁻¹ V_s (None for a linear run)
+    carried: tuple  # (lam_h, g_h, rows_h, pair, transfer) as StateSpace holds them
+    r: int
+    spec: list  # (row of out_sel, derivative order) of each OUTPUT_ROWS entry
+    out_sel: np.ndarray  # the output dofs
+
+
+def state_eigen(reduced: ReducedModel, switch_vector, output_dofs: dict) -> StateEigen:
+    """Both crack states in their eigencoordinates (the load-independent half of :func:`state_space`)."""
     psi, r = reduced.basis, reduced.basis.shape[1]
-    n_h = load.coefficients.shape[1]
-    omega_half = 0.5 * load.omega_rad_s
-    big_omega = omega_half * np.arange(n_h + 1)
-    # Load harmonics in Ψ: column n = 0 static, n ≥ 1 complex amplitudes (F = Re Σ F̂_n e^{iΩ_n t}).
-    f_hat = np.zeros((r, n_h + 1), complex)
-    f_hat[:, 0] = psi.T @ load.static
-    f_hat[:, 1:] = psi[load.dofs].T @ load.coefficients
     g_q = psi.T @ switch_vector if switch_vector is not None else np.zeros(r)
     sel, spec = _output_matrix(psi.shape[0], output_dofs)
     c_q = psi[sel]  # (4, r)
-    lam, g_row, out_rows, w_hat, vinv_all, vec_all, out_hat_rows = [], [], [], [], [], [], []
+    lam, g_row, out_rows, vinv_all, vec_all, out_hat_rows = [], [], [], [], [], []
     for s in (CLOSED, OPEN):
         if s == OPEN and switch_vector is None:  # linear run: the open state is the closed one
-            for values in (lam, vinv_all, vec_all, w_hat, g_row, out_rows, out_hat_rows):
+            for values in (lam, vinv_all, vec_all, g_row, out_rows, out_hat_rows):
                 values.append(values[0])
             break
         a = np.block([[np.zeros((r, r)), np.eye(r)], [-reduced.stiffness[s], -reduced.damping[s]]])
@@ -245,13 +270,9 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
 
             raise SolverError("a reduced crack state is not asymptotically stable (an undamped elastic "
                               "mode): the fast solver needs damping on every elastic mode")
-        b = vinv[:, r:]  # input matrix in eigencoordinates
-        fw = b @ f_hat  # (2r, N+1)
-        wh = fw / (1j * big_omega[None, :] - ev[:, None])  # periodic particular solution
         lam.append(ev)
         vinv_all.append(vinv)
         vec_all.append(vec)
-        w_hat.append(wh)  # (2r, N+1): the physical state's harmonics are V ŵ (never formed)
         g_row.append(g_q @ vec[:r])
         rows, hat_rows = [], []
         for row, order in spec:
@@ -265,28 +286,6 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
             hat_rows.append(rows[-1] if order < 2 else c @ vec[r:])  # the forced part: iΩ v̂
         out_rows.append(np.array(rows))
         out_hat_rows.append(np.array(hat_rows))
-    # Particular outputs: from the state harmonics, with acceleration (iΩ)² q̂ = iΩ v̂ (exact).
-    out_hat = np.zeros((2, len(spec), n_h + 1), complex)
-    g_hat = np.zeros((2, n_h + 1), complex)
-    for s in (CLOSED, OPEN):
-        out_hat[s] = out_hat_rows[s] @ w_hat[s]
-        for i, (_, order) in enumerate(spec):
-            if order == 2:
-                out_hat[s, i] *= 1j * big_omega
-        g_hat[s] = g_row[s] @ w_hat[s]
-    # Rigid-body part (the same in both states): q̈ + D_r q̇ = Φ_rᵀ F, periodic solution.
-    if reduced.rigid.size:
-        phi_r = reduced.rigid
-        fr = np.zeros((phi_r.shape[1], n_h + 1), complex)
-        fr[:, 0] = phi_r.T @ load.static
-        fr[:, 1:] = phi_r[load.dofs].T @ load.coefficients
-        qr = np.zeros_like(fr)
-        w = big_omega[1:, None, None]
-        systems = -w * w * np.eye(phi_r.shape[1]) + 1j * w * reduced.rigid_damping  # (N, n_r, n_r)
-        qr[:, 1:] = np.linalg.solve(systems, fr[:, 1:].T[..., None])[..., 0].T
-        cr = phi_r[sel]
-        for i, (row, order) in enumerate(spec):
-            out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
     # The coordinates carried, padded to one count m for both states.
     kept, partner = zip(*(_conjugate_pairs(ev) for ev in lam))
     m = max(k.size for k in kept)
@@ -304,31 +303,88 @@ def state_space(reduced: ReducedModel, load, switch_vector, output_dofs: dict) -
         rows_h[s, :, : k.size] = weight * out_rows[s][:, k]
         pair[s, : k.size] = is_pair
     # A switch s → 1 − s carries z over (h' = V'⁻¹ V h: over every index j of the full list,
-    # h_j = conj(h_partner(j)), so in the carried ones h' = P Re h + Q Im h) and adds the jump of
-    # the particular solution, V'⁻¹ Re Σ_n Δẑ_n e^{iΩ_n t} = Σ_n A_n cos nΩ₁t + B_n sin nΩ₁t.
+    # h_j = conj(h_partner(j)), so in the carried ones h' = P Re h + Q Im h).
     transfer = np.zeros((2, 2 * m, 2 * m))
-    jump = np.zeros((2, 2 * m, 2 * (n_h + 1)))
+    t_all = [None, None]
     for s in (CLOSED, OPEN):
         new = 1 - s
         k_old, k_new = kept[s], kept[new]
-        if switch_vector is None:  # one state: carrying it over is the identity, and nothing jumps
+        if switch_vector is None:  # one state: carrying it over is the identity
             transfer[s] = np.eye(2 * m)
             continue
         t_full = vinv_all[new] @ vec_all[s]  # (2r, 2r)
+        t_all[s] = t_full
         rows_t = t_full[k_new]
         mate = rows_t[:, partner[s][k_old]]
         old_pair = (lam[s][k_old].imag > 0.0)[None, :]
         p_mat = rows_t[:, k_old] + np.where(old_pair, mate, 0.0)
         q_mat = np.where(old_pair, 1j * (rows_t[:, k_old] - mate), 0.0)  # a real h has Im h = 0
-        d_full = (t_full @ w_hat[s] - w_hat[new]).T  # V'⁻¹(V ŵ − V' ŵ'), (N+1, 2r), new coordinates
-        d_mate = np.conj(d_full[:, partner[new][k_new]])
-        a_mat = 0.5 * (d_full[:, k_new] + d_mate)  # (N+1, m_new)
-        b_mat = 0.5j * (d_full[:, k_new] - d_mate)
         real_new = (lam[new][k_new].imag == 0.0)[:, None]  # their h stays real: Im rows exactly 0
-        n1, n0, nh = k_new.size, k_old.size, n_h + 1
+        n1, n0 = k_new.size, k_old.size
         transfer[s, :n1, :n0], transfer[s, :n1, m: m + n0] = p_mat.real, q_mat.real
         transfer[s, m: m + n1, :n0] = np.where(real_new, 0.0, p_mat.imag)
         transfer[s, m: m + n1, m: m + n0] = np.where(real_new, 0.0, q_mat.imag)
+    return StateEigen(tuple(lam), tuple(vec_all), tuple(vinv_all), tuple(g_row), tuple(out_hat_rows), kept,
+                      partner, tuple(t_all), (lam_h, g_h, rows_h, pair, transfer), r, spec, sel)
+
+
+def state_space(reduced: ReducedModel, eigen: StateEigen, load) -> StateSpace:
+    """Both states with the periodic particular solutions of ``load`` (and the jumps they make at
+    a switch), on the eigencoordinates of ``eigen`` (:func:`state_eigen` of ``reduced``)."""
+    psi, r, spec = reduced.basis, eigen.r, eigen.spec
+    n_h = load.coefficients.shape[1]
+    omega_half = 0.5 * load.omega_rad_s
+    big_omega = omega_half * np.arange(n_h + 1)
+    # Load harmonics in Ψ: column n = 0 static, n ≥ 1 complex amplitudes (F = Re Σ F̂_n e^{iΩ_n t}).
+    f_hat = np.zeros((r, n_h + 1), complex)
+    f_hat[:, 0] = psi.T @ load.static
+    f_hat[:, 1:] = psi[load.dofs].T @ load.coefficients
+    linear = eigen.t_full[CLOSED] is None
+    w_hat = []
+    for s in (CLOSED, OPEN):
+        if s == OPEN and linear:
+            w_hat.append(w_hat[0])
+            break
+        fw = eigen.vinv[s][:, r:] @ f_hat  # input matrix in eigencoordinates times the load, (2r, N+1)
+        w_hat.append(fw / (1j * big_omega[None, :] - eigen.lam[s][:, None]))  # periodic particular solution
+    # Particular outputs: from the state harmonics, with acceleration (iΩ)² q̂ = iΩ v̂ (exact).
+    out_hat = np.zeros((2, len(spec), n_h + 1), complex)
+    g_hat = np.zeros((2, n_h + 1), complex)
+    for s in (CLOSED, OPEN):
+        out_hat[s] = eigen.out_hat_rows[s] @ w_hat[s]
+        for i, (_, order) in enumerate(spec):
+            if order == 2:
+                out_hat[s, i] *= 1j * big_omega
+        g_hat[s] = eigen.g_row[s] @ w_hat[s]
+    # Rigid-body part (the same in both states): q̈ + D_r q̇ = Φ_rᵀ F, periodic solution.
+    if reduced.rigid.size:
+        phi_r = reduced.rigid
+        fr = np.zeros((phi_r.shape[1], n_h + 1), complex)
+        fr[:, 0] = phi_r.T @ load.static
+        fr[:, 1:] = phi_r[load.dofs].T @ load.coefficients
+        qr = np.zeros_like(fr)
+        w = big_omega[1:, None, None]
+        systems = -w * w * np.eye(phi_r.shape[1]) + 1j * w * reduced.rigid_damping  # (N, n_r, n_r)
+        qr[:, 1:] = np.linalg.solve(systems, fr[:, 1:].T[..., None])[..., 0].T
+        cr = phi_r[eigen.out_sel]
+        for i, (row, order) in enumerate(spec):
+            out_hat[:, i] += cr[row] @ (qr * (1j * big_omega[None, :]) ** order)
+    lam_h, g_h, rows_h, pair, transfer = eigen.carried
+    m = lam_h.shape[1]
+    # The jump of the particular solution at a switch s → 1 − s, in the new state's carried
+    # coordinates: V'⁻¹ Re Σ_n Δẑ_n e^{iΩ_n t} = Σ_n A_n cos nΩ₁t + B_n sin nΩ₁t.
+    jump = np.zeros((2, 2 * m, 2 * (n_h + 1)))
+    for s in (CLOSED, OPEN):
+        if linear:  # one state: nothing jumps
+            continue
+        new = 1 - s
+        k_new = eigen.kept[new]
+        d_full = (eigen.t_full[s] @ w_hat[s] - w_hat[new]).T  # V'⁻¹(V ŵ − V' ŵ'), (N+1, 2r), new coordinates
+        d_mate = np.conj(d_full[:, eigen.partner[new][k_new]])
+        a_mat = 0.5 * (d_full[:, k_new] + d_mate)  # (N+1, m_new)
+        b_mat = 0.5j * (d_full[:, k_new] - d_mate)
+        real_new = (eigen.lam[new][k_new].imag == 0.0)[:, None]  # their h stays real: Im rows exactly 0
+        n1, nh = k_new.size, n_h + 1
         jump[s, :n1, :nh], jump[s, :n1, nh:] = a_mat.T.real, b_mat.T.real
         jump[s, m: m + n1, :nh] = np.where(real_new, 0.0, a_mat.T.imag)
         jump[s, m: m + n1, nh:] = np.where(real_new, 0.0, b_mat.T.imag)
@@ -800,6 +856,24 @@ def closed_lines(ss: StateSpace, n_lines: int) -> np.ndarray:
     return lines
 
 
+@dataclass(frozen=True, eq=False)
+class FastSetup:
+    """What a breathing-crack run needs before the load is known: the reduced model and both
+    states' eigendecompositions. It serves every operating point whose load lies in the span the
+    basis was corrected for (:func:`simulate.loads.load_directions` for an engine)."""
+
+    reduced: ReducedModel
+    eigen: StateEigen
+    switching: bool  # a crack that can open (g given)
+
+
+def fast_setup(mass, stiffness: tuple, damping: tuple, load_dirs: np.ndarray, switch_vector, rigid: np.ndarray,
+               output_dofs: dict, cutoff_hz: float, dashpots=None, modes=None) -> FastSetup:
+    """Reduction (:func:`reduce_model`) and eigendecomposition (:func:`state_eigen`) of both states."""
+    reduced = reduce_model(mass, stiffness, damping, load_dirs, switch_vector, rigid, cutoff_hz, dashpots, modes)
+    return FastSetup(reduced, state_eigen(reduced, switch_vector, output_dofs), switch_vector is not None)
+
+
 def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_vector, hysteresis_relative: float,
                            rigid: np.ndarray, output_dofs: dict, cycle_s: float, band: int,
                            fast: FastSettings = FastSettings(), dashpots=None,
@@ -810,11 +884,20 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
     ``switch_vector`` None is the linear (closed) system; ``output_dofs`` names the dofs of
     OUTPUT_ROWS (keys torsion, axial, bending_y, bending_z). ``error_metric(pair, n)`` returns the
     steady-state errors of two concatenated settling cycles (default: per output row); ``modes``
-    are the closed state's (eigenvalues, M-orthonormal vectors) up to the cutoff, if known.
+    are the closed state's (eigenvalues, M-orthonormal vectors) up to the cutoff, if known. The
+    basis is corrected for this load's own patterns (:func:`load_pattern_directions`).
     """
-    reduced = reduce_model(mass, stiffness, damping, load, switch_vector, rigid, fast.cutoff_hz, dashpots,
-                           modes)
-    ss = state_space(reduced, load, switch_vector, output_dofs)
+    setup = fast_setup(mass, stiffness, damping, load_pattern_directions(load), switch_vector, rigid,
+                       output_dofs, fast.cutoff_hz, dashpots, modes)
+    return steady_response(setup, load, hysteresis_relative, cycle_s, band, fast, error_metric)
+
+
+def steady_response(setup: FastSetup, load, hysteresis_relative: float, cycle_s: float, band: int,
+                    fast: FastSettings = FastSettings(), error_metric=None) -> SteadyResponse:
+    """:func:`breathing_steady_state` on a prepared :class:`FastSetup` (the load's half-order
+    series must lie in the span the setup's basis was corrected for)."""
+    reduced = setup.reduced
+    ss = state_space(reduced, setup.eigen, load)
     k_steps = math.ceil(cycle_s / fast.check_step_s - 1e-9)
     dt = cycle_s / k_steps
     if 2 * band >= k_steps:
@@ -823,7 +906,7 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
         raise InputError(f"band of {band} half-orders exceeds the Nyquist frequency of the {dt:.3g} s grid")
     g_grid = _on_grid(ss.g_hat, k_steps)
     out_grid = np.ascontiguousarray(_on_grid(ss.out_hat, k_steps))
-    switching = switch_vector is not None
+    switching = setup.switching
     eps = 0.0
     if switching:  # ε_g as the reference sets it: closed steady state, 2048 samples of a cycle (§5.4)
         eps = hysteresis_relative * float(np.max(np.abs(_on_grid(ss.g_hat[0], 2048))))
@@ -893,30 +976,84 @@ def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_
                           closed_lines(ss, n_lines))
 
 
-def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSettings = FastSettings()):
-    """One simulation with the fast solver; the same :class:`SimulationResult` as the reference's."""
-    from .simulation import SimulationResult, SolverSettings, assemble_run
+@dataclass(frozen=True, eq=False)
+class FastModel:
+    """A crankshaft with its crack, ready for any operating point of its engine: assembled
+    states, damping (Rayleigh fit on the closed state's first flexible mode) and the
+    :class:`FastSetup`, whose basis is corrected for every load the engine can make."""
 
-    settings = settings or SolverSettings()
+    states: object  # simulate.simulation.AssembledStates
+    setup: FastSetup
+
+
+def prepare_fast_model(crankshaft, engine, crack=None, damping_spec=None, cutoff_hz: float = FastSettings.cutoff_hz):
+    """Everything of :func:`run_fast` that does not depend on the operating point."""
+    from .damping import DampingSpec
+    from .loads import load_directions
+    from .simulation import assemble_states
+
+    damping_spec = DampingSpec() if damping_spec is None else damping_spec
     modes = []
 
     def first_mode_hz(model):  # one eigensolution serves the Rayleigh fit and the reduction
-        modes.append(closed_modes(model.stiffness, model.mass, fast.cutoff_hz))
+        modes.append(closed_modes(model.stiffness, model.mass, cutoff_hz))
         lam = modes[0][0]
         return math.sqrt(lam[lam > (2 * math.pi * 1.0) ** 2][0]) / (2 * math.pi)
 
-    run = assemble_run(crankshaft, engine, point, crack, settings.damping, first_mode_hz)
+    states = assemble_states(crankshaft, engine, crack, damping_spec, first_mode_hz)
+    setup = fast_setup(states.mass, states.stiffness, states.damping, load_directions(engine, states.model),
+                       states.switch_vector, states.rigid, states.output_dofs, cutoff_hz,
+                       states.model.bearing_damping if damping_spec.dashpots else None, modes[0])
+    return FastModel(states, setup)
+
+
+class FastModelCache:
+    """The :class:`FastModel` of the last ``size`` (crankshaft, engine, crack, damping, cutoff)
+    asked for. Cases that differ only in their operating point (speed, pressure, cylinders,
+    harmonics, band, hysteresis) share one: a run through the cache is bit for bit the run
+    without it, since the same set-up is computed from the same inputs either way."""
+
+    def __init__(self, size: int = 4):
+        self.size = size
+        self._models: dict = {}
+        self.hits = self.misses = 0
+
+    def get(self, crankshaft, engine, crack, damping_spec, cutoff_hz: float) -> FastModel:
+        key = (crankshaft, engine, crack, damping_spec, cutoff_hz)
+        model = self._models.pop(key, None)
+        if model is None:
+            self.misses += 1
+            model = prepare_fast_model(crankshaft, engine, crack, damping_spec, cutoff_hz)
+            if len(self._models) >= self.size:
+                self._models.pop(next(iter(self._models)))  # the least recently used
+        else:
+            self.hits += 1
+        self._models[key] = model  # most recently used last
+        return model
+
+
+def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSettings = FastSettings(),
+             cache: FastModelCache | None = None):
+    """One simulation with the fast solver; the same :class:`SimulationResult` as the reference's.
+    With a ``cache``, cases on the same crankshaft, engine and crack share their set-up."""
+    from .loads import engine_load
+    from .simulation import SimulationResult, SolverSettings
+
+    settings = settings or SolverSettings()
+    if cache is None:
+        model = prepare_fast_model(crankshaft, engine, crack, settings.damping, fast.cutoff_hz)
+    else:
+        model = cache.get(crankshaft, engine, crack, settings.damping, fast.cutoff_hz)
+    run = model.states
+    load = engine_load(engine, run.model, point)
     omega = point.omega_rad_s
 
     def channel_errors(pair, n, times):  # physics.md §7 on the six channels
         sig = _channel_signals(pair, omega, times)
         return [steady_state_error(sig[ch], n) for ch in CHANNELS]
 
-    resp = breathing_steady_state(run.mass, run.stiffness, run.damping, run.load, run.switch_vector,
-                                  settings.hysteresis_relative, run.rigid, run.output_dofs, point.cycle_s,
-                                  point.band_half_orders, fast,
-                                  run.model.bearing_damping if settings.damping.dashpots else None,
-                                  channel_errors, modes[0])
+    resp = steady_response(model.setup, load, settings.hysteresis_relative, point.cycle_s,
+                           point.band_half_orders, fast, channel_errors)
     acc = _channel_signals(resp.signals, omega, resp.sample_times_s)
     phasors = line_phasors(resp.line_coefficients, omega, point.band_half_orders)
     half = _line_spectra(resp.line_coefficients, omega, point.band_half_orders)

@@ -118,6 +118,16 @@ def _grid(config, rpm_step: float, pressure_step_mpa: float) -> tuple[np.ndarray
     return lo * (1 + rpm_step) ** np.arange(n), np.linspace(p_lo, p_lo + (m - 1) * pressure_step_mpa, m)
 
 
+@functools.lru_cache(maxsize=1)
+def _nominal_set_ups():
+    """One set-up cache per process: the grid's points share the nominal engine, so its assembly,
+    eigensolution and reduction are made once; the lines are bit for bit those of a set-up made
+    per point (simulate.fast.FastModelCache)."""
+    from .fast import FastModelCache
+
+    return FastModelCache(size=2)
+
+
 def nominal_lines(config, rpm: float, pressure_mpa: float) -> np.ndarray:
     """One nominal healthy simulation (fast solver, no crack element): lines (channels, K), NaN
     above the protocol's band at that speed."""
@@ -134,7 +144,8 @@ def nominal_lines(config, rpm: float, pressure_mpa: float) -> np.ndarray:
                       damping_factor=1.0, dashpot_factor=1.0,
                       section_factors=((1.0, 1.0, 1.0),) * len(draw.section_factors))
     case = sample_case(config, nominal)
-    r = run_fast(case.crankshaft, case.engine, case.point, None, case.settings, config.fast_settings)
+    r = run_fast(case.crankshaft, case.engine, case.point, None, case.settings, config.fast_settings,
+                 _nominal_set_ups())
     n_band = band_lines(config.half_orders, config.max_hz, rpm, config.min_half_orders)
     out = np.full((len(config.channels), config.half_orders), np.nan)
     for i, c in enumerate(config.channels):

@@ -111,10 +111,68 @@ def check_firing(engine: Engine, model: Model) -> None:
                              f"{tdc:g}° but its pin ({throw.label}) is at {throw.angle_deg:g}°")
 
 
+def _pin_node_shares(model: Model, throw: Throw) -> list[tuple[int, float]]:
+    """(node, share) of a uniform load on the throw's pin: consistent nodal shares (§6.6)."""
+    pins = [e for e in model.mesh.elements if e.member == throw.label and e.role == "pin"]
+    return [(node, share / len(pins)) for element in pins
+            for node, share in zip(element.nodes, (1 / 6, 2 / 3, 1 / 6))]
+
+
+def centrifugal_load_per_omega2(engine: Engine, model: Model) -> np.ndarray:
+    """The constant centrifugal load divided by ω² (N s² = kg m per dof): the body's,
+    F_c = ω² M_body p_⊥ (exact for straight elements, §6.6), and the rotating share of each rod's
+    mass, half at each pin end."""
+    mesh, dofs = model.mesh, model.dofs
+    f = np.zeros(model.n_dof)
+    for throw in throws(model):
+        phi = math.radians(throw.angle_deg)
+        e_r = (math.cos(phi), math.sin(phi))  # (Y, Z) of the pin direction
+        for pos in ("pin_start", "pin_end"):
+            node = mesh.node(throw.label, pos)
+            for k, comp in enumerate((UY, UZ)):
+                f[dofs.index(node, comp)] += 0.5 * engine.rotating_mass_kg * throw.crank_radius_m * e_r[k]
+    p_perp = np.zeros(model.n_dof)
+    xyz = mesh.coordinates_m[dofs.nodes - 1]
+    base = 6 * np.arange(dofs.nodes.size)
+    p_perp[base + UY], p_perp[base + UZ] = xyz[:, 1], xyz[:, 2]
+    return f + (model.mass - model.pin_lump_mass) @ p_perp
+
+
+def _torque_dof(engine: Engine, model: Model) -> int:
+    """The dof (θ_X at the flywheel) where the load torque acts (D16)."""
+    try:
+        node = model.mesh.node(engine.torque_member, engine.torque_position)
+    except KeyError:
+        raise InputError(f"engine {engine.name!r}: load.torque_member = {engine.torque_member!r} "
+                         f"at {engine.torque_position!r}: no such member position") from None
+    return model.dofs.index(node, RX)
+
+
+def load_directions(engine: Engine, model: Model) -> np.ndarray:
+    """Columns spanning the engine load of *every* operating point (n_dof, 2·throws + 2).
+
+    Each pin carries its cylinder's force with fixed nodal shares, in Y and Z (two columns a
+    throw); the constant part adds the centrifugal load (one fixed vector times ω²) and the load
+    torque (one dof). Whatever the speed, pressure, cylinder scatter or harmonics, F_static and
+    every F̂_n lie in this span: a reduced basis corrected for it serves every operating point
+    of the engine (simulate/fast.py)."""
+    check_firing(engine, model)
+    cols = []
+    for throw in throws(model):
+        for comp in (UY, UZ):
+            col = np.zeros(model.n_dof)
+            for node, w in _pin_node_shares(model, throw):
+                col[model.dofs.index(node, comp)] += w
+            cols.append(col)
+    torque = np.zeros(model.n_dof)
+    torque[_torque_dof(engine, model)] = 1.0
+    return np.column_stack(cols + [centrifugal_load_per_omega2(engine, model), torque])
+
+
 def engine_load(engine: Engine, model: Model, point: OperatingPoint) -> HarmonicLoad:
     """Assemble the rotating-frame load of every cylinder, centrifugal load and load torque."""
     check_firing(engine, model)
-    mesh, dofs = model.mesh, model.dofs
+    dofs = model.dofs
     omega = point.omega_rad_s
     shaft_throws = throws(model)
     radius = shaft_throws[0].crank_radius_m
@@ -149,34 +207,16 @@ def engine_load(engine: Engine, model: Model, point: OperatingPoint) -> Harmonic
         # Cylinder phase φ_j = (ωt − Φ_j + 360°)/2: harmonic n carries e^{in(360° − Φ_j)/2} (§6.5).
         phase = np.exp(0.5j * n * math.radians(360.0 - tdc))
         radial_h, tangential_h = 2.0 * c_r[1:] * phase, 2.0 * c_t[1:] * phase
-        pins = [e for e in mesh.elements if e.member == throw.label and e.role == "pin"]
-        for element in pins:
-            for node, share in zip(element.nodes, (1 / 6, 2 / 3, 1 / 6)):
-                w = share / len(pins)  # uniform load on the pin: consistent nodal shares (§6.6)
-                for k, comp in enumerate((UY, UZ)):
-                    # F_j = −F_r e_r + F_t e_t
-                    add(dofs.index(node, comp), w * (-c_r[0].real * e_r[k] + c_t[0].real * e_t[k]),
-                        w * (-radial_h * e_r[k] + tangential_h * e_t[k]))
-        # Rotating share of the rod mass, half at each pin end (§6.6).
-        for pos in ("pin_start", "pin_end"):
-            node = mesh.node(throw.label, pos)
+        for node, w in _pin_node_shares(model, throw):
             for k, comp in enumerate((UY, UZ)):
-                static[dofs.index(node, comp)] += 0.5 * engine.rotating_mass_kg * omega**2 * radius * e_r[k]
+                # F_j = −F_r e_r + F_t e_t
+                add(dofs.index(node, comp), w * (-c_r[0].real * e_r[k] + c_t[0].real * e_t[k]),
+                    w * (-radial_h * e_r[k] + tangential_h * e_t[k]))
 
-    # Centrifugal load of the body, F_c = ω² M_body p_⊥ (exact for straight elements, §6.6).
-    p_perp = np.zeros(model.n_dof)
-    xyz = mesh.coordinates_m[dofs.nodes - 1]
-    base = 6 * np.arange(dofs.nodes.size)
-    p_perp[base + UY], p_perp[base + UZ] = xyz[:, 1], xyz[:, 2]
-    static += omega**2 * ((model.mass - model.pin_lump_mass) @ p_perp)
-
+    # Centrifugal load of the body and of the rods' rotating mass (§6.6).
+    static += omega**2 * centrifugal_load_per_omega2(engine, model)
     # Load torque at the flywheel balancing the mean gas torque, so θ_X does not drift (D16).
-    try:
-        torque_node = mesh.node(engine.torque_member, engine.torque_position)
-    except KeyError:
-        raise InputError(f"engine {engine.name!r}: load.torque_member = {engine.torque_member!r} "
-                         f"at {engine.torque_position!r}: no such member position") from None
-    static[dofs.index(torque_node, RX)] -= radius * sum(c_t[0].real for _, c_t in per_cylinder)
+    static[_torque_dof(engine, model)] -= radius * sum(c_t[0].real for _, c_t in per_cylinder)
 
     load_dofs = np.array(sorted(rows), dtype=int)
     coefficients = np.array([rows[d] for d in load_dofs])

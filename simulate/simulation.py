@@ -8,7 +8,7 @@ half-order spectra and crack index. This module only wires the layers together.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Callable
 
 import numpy as np
@@ -129,14 +129,13 @@ class PreparedRun:
 
 
 @dataclass(frozen=True, eq=False)
-class AssembledRun:
-    """The matrices, load and outputs of one simulation, before any solver choice."""
+class AssembledStates:
+    """The matrices and outputs of one crankshaft with its crack, before any operating point."""
 
     model: Model
     mass: object
     stiffness: tuple  # (K_a closed, K_b open)
     damping: tuple  # (D_a, D_b)
-    load: HarmonicLoad
     switch_vector: np.ndarray | None  # g (None without a crack or at depth 0)
     rigid: np.ndarray
     rayleigh: tuple[float, float, float]
@@ -144,10 +143,18 @@ class AssembledRun:
     output_nodes: dict[str, int]
 
 
-def assemble_run(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack: Crack | None,
-                 damping_spec: DampingSpec = DampingSpec(),
-                 first_mode_hz: Callable[[Model], float] | None = None) -> AssembledRun:
-    """Both crack states, damping (§4.5), the engine load (§6) and the output dofs (§7).
+@dataclass(frozen=True, eq=False)
+class AssembledRun(AssembledStates):
+    """The matrices, load and outputs of one simulation, before any solver choice."""
+
+    load: HarmonicLoad
+
+
+def assemble_states(crankshaft: Crankshaft, engine: Engine, crack: Crack | None,
+                    damping_spec: DampingSpec = DampingSpec(),
+                    first_mode_hz: Callable[[Model], float] | None = None) -> AssembledStates:
+    """Both crack states, damping (§4.5) and the output dofs (§7); the load is the operating
+    point's (:func:`assemble_run`).
 
     ``first_mode_hz(model)`` gives the first flexible frequency of the closed model for the
     Rayleigh fit (default: a modal analysis; the fast solver passes its own eigensolution).
@@ -171,7 +178,6 @@ def assemble_run(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, 
     dashpots = damping_spec.dashpots
     damping = (damping_matrix(model, k_closed, alpha, beta, dashpots),
                damping_matrix(model, k_open, alpha, beta, dashpots))
-    load = engine_load(engine, model, point)
     g = model.switch_vector() if crack is not None and crack.depth_ratio > 0 else None
     try:
         node_ta = mesh.node(engine.torsion_axial_member, engine.torsion_axial_position)
@@ -181,8 +187,17 @@ def assemble_run(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, 
     d = model.dofs
     output_dofs = {"torsion": d.index(node_ta, RX), "axial": d.index(node_ta, UX),
                    "bending_y": d.index(node_b, UY), "bending_z": d.index(node_b, UZ)}
-    return AssembledRun(model, model.mass, (k_closed, k_open), damping, load, g, rigid_body_modes(model),
-                        (alpha, beta, f1), output_dofs, {"torsion_axial": node_ta, "bending": node_b})
+    return AssembledStates(model, model.mass, (k_closed, k_open), damping, g, rigid_body_modes(model),
+                           (alpha, beta, f1), output_dofs, {"torsion_axial": node_ta, "bending": node_b})
+
+
+def assemble_run(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack: Crack | None,
+                 damping_spec: DampingSpec = DampingSpec(),
+                 first_mode_hz: Callable[[Model], float] | None = None) -> AssembledRun:
+    """:func:`assemble_states` with the engine load at ``point`` (§6)."""
+    states = assemble_states(crankshaft, engine, crack, damping_spec, first_mode_hz)
+    return AssembledRun(**{f.name: getattr(states, f.name) for f in fields(states)},
+                        load=engine_load(engine, states.model, point))
 
 
 def prepare(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint, crack: Crack | None,

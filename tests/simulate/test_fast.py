@@ -11,10 +11,11 @@ from scipy.integrate import solve_ivp
 
 from simulate.assembly import Crack
 from simulate.crankshaft import load_crankshaft
+from simulate.damping import DampingSpec
 from simulate.engine import load_engine
-from simulate.fast import FastSettings, breathing_steady_state, reduce_model, run_fast
+from simulate.fast import FastModelCache, FastSettings, breathing_steady_state, reduce_model, run_fast
 from simulate.harmonic import linear_steady_state
-from simulate.loads import HarmonicLoad, OperatingPoint
+from simulate.loads import HarmonicLoad, OperatingPoint, engine_load, load_directions
 from simulate.simulation import SolverSettings, assemble_run, run_simulation
 from simulate.spectra import ROTATING_CHANNELS, amplitude_spectrum
 
@@ -28,22 +29,61 @@ def files():
 
 
 def test_reduced_basis_is_exact_statically_and_in_band(files):
+    # One basis, corrected for the engine's load directions, serves every operating point: the
+    # reduced harmonic response equals the full model's at three speeds (one with its own
+    # pressure and all harmonics) in both crack states, statically and in band.
     run = assemble_run(*files, OperatingPoint(1500.0), Crack(16, 0.2))
-    red = reduce_model(run.mass, run.stiffness, run.damping, run.load, run.switch_vector, run.rigid,
-                       20000.0, run.model.bearing_damping)
+    red = reduce_model(run.mass, run.stiffness, run.damping, load_directions(files[1], run.model),
+                       run.switch_vector, run.rigid, 20000.0, run.model.bearing_damping)
     psi, r = red.basis, red.basis.shape[1]
     assert np.allclose(psi.T @ (run.mass @ psi), np.eye(r), atol=1e-12)
     sel = np.array(list(run.output_dofs.values()))
-    for s in (0, 1):  # both crack states, three harmonics of the load (50, 200, 500 Hz)
-        k, d, m = run.stiffness[s], run.damping[s], run.mass
-        for n in (4, 16, 40):
-            w = 0.5 * n * run.load.omega_rad_s
-            f = run.load.harmonic(n)
-            full = spla.spsolve(sp.csc_matrix(k - w * w * m + 1j * w * d, dtype=complex), f)
-            q = np.linalg.solve(red.stiffness[s] - w * w * np.eye(r) + 1j * w * red.damping[s], psi.T @ f)
-            qr = np.linalg.solve(-w * w * np.eye(red.rigid.shape[1]) + 1j * w * red.rigid_damping, red.rigid.T @ f)
-            u = psi @ q + red.rigid @ qr
-            assert np.allclose(u[sel], full[sel], rtol=1e-6, atol=0)
+    for point in (OperatingPoint(1500.0), OperatingPoint(600.0),
+                  OperatingPoint(2900.0, peak_pressure_pa=4.5e6, harmonics=None)):
+        load = engine_load(files[1], run.model, point)
+        for s in (0, 1):  # both crack states: the static load and three harmonics
+            k, d, m = run.stiffness[s], run.damping[s], run.mass
+            for n in (0, 4, 16, 40):
+                w = 0.5 * n * load.omega_rad_s
+                f = load.harmonic(n) if n else load.static.astype(complex)
+                if n == 0:  # statically the rigid-body part is held by nothing: compare elastic parts
+                    f = f - m @ (red.rigid @ (red.rigid.T @ f))
+                    full = spla.spsolve(sp.csc_matrix(k + 1e-6 * m, dtype=complex), f)
+                    full = full - red.rigid @ (red.rigid.T @ (m @ full))
+                    u = psi @ np.linalg.solve(red.stiffness[s], psi.T @ f)
+                else:
+                    full = spla.spsolve(sp.csc_matrix(k - w * w * m + 1j * w * d, dtype=complex), f)
+                    q = np.linalg.solve(red.stiffness[s] - w * w * np.eye(r) + 1j * w * red.damping[s], psi.T @ f)
+                    qr = np.linalg.solve(-w * w * np.eye(red.rigid.shape[1]) + 1j * w * red.rigid_damping,
+                                         red.rigid.T @ f)
+                    u = psi @ q + red.rigid @ qr
+                assert np.allclose(u[sel], full[sel], rtol=1e-6, atol=1e-9 * np.abs(full[sel]).max()), (point, s, n)
+
+
+def test_a_cached_set_up_gives_the_same_bits_at_every_operating_point(files):
+    # Cases on one crankshaft, engine and crack share their set-up; each result must be the one
+    # the case gets alone, bit for bit, whatever ran before it.
+    cache = FastModelCache(size=2)
+    crack = Crack(16, 0.3)
+    points = (OperatingPoint(1500.0), OperatingPoint(2800.0, peak_pressure_pa=5e6, harmonics=None),
+              OperatingPoint(900.0, harmonics=12))
+    for point in points:
+        shared, alone = run_fast(*files, point, crack, cache=cache), run_fast(*files, point, crack)
+        for ch in shared.half_orders:
+            assert np.array_equal(shared.half_orders[ch], alone.half_orders[ch])
+            assert np.array_equal(shared.signals[ch], alone.signals[ch])
+        assert np.array_equal(shared.switch_times_s, alone.switch_times_s) and shared.switch_times_s.size
+    assert (cache.misses, cache.hits) == (1, 2)
+    # Another crack, the healthy shaft and other damping are entries of their own; beyond
+    # ``size`` the least recently used goes.
+    run_fast(*files, points[0], Crack(16, 0.2), cache=cache)
+    run_fast(*files, points[0], None, cache=cache)
+    run_fast(*files, points[0], crack, cache=cache)
+    assert (cache.misses, cache.hits) == (4, 2)
+    damped = SolverSettings(damping=DampingSpec(ratio_first=0.03))
+    assert not np.array_equal(run_fast(*files, points[0], crack, damped, cache=cache).half_orders["torsion"],
+                              run_fast(*files, points[0], crack, cache=cache).half_orders["torsion"])
+    assert cache.misses == 5
 
 
 def test_linear_run_equals_the_frequency_domain_steady_state(files):

@@ -10,7 +10,7 @@ from simulate.assembly import UY, UZ, assemble, rigid_rotation_x, rigid_translat
 from simulate.crankshaft import load_crankshaft
 from simulate.engine import load_engine, pin_forces
 from simulate.errors import InputError
-from simulate.loads import OperatingPoint, check_firing, engine_load
+from simulate.loads import Cylinder, OperatingPoint, check_firing, engine_load, load_directions
 from simulate.mesh import build_mesh
 
 ROOT = Path(__file__).resolve().parents[2] / "data"
@@ -122,3 +122,29 @@ def test_peak_pressure_angle_override_is_calibrated(setup):
         p = cycle_pressure(engine, 0.0465, psi, peak, angle)
         p_max, at = _peak(psi, p)
         assert abs(p_max - peak) < 1e3 and abs(at - angle) < 0.05  # T6.3's tolerances
+
+
+def test_every_operating_point_loads_within_the_engine_load_directions(setup):
+    # The fast solver corrects its basis once per crankshaft for load_directions and then serves
+    # any operating point: so F_static and every F̂_n of any speed, pressure, cylinder scatter,
+    # misfire or harmonic count must lie in that span (the pins' fixed nodal shares, the
+    # centrifugal load ∝ ω², the load torque at one dof).
+    model, engine = setup
+    dirs = load_directions(engine, model)
+    assert dirs.shape[1] == 2 * 4 + 2 and np.linalg.matrix_rank(dirs) == dirs.shape[1]
+    scatter = (Cylinder(5.2e6, 11.0), Cylinder(misfire=True), Cylinder(), Cylinder(4.1e6, 16.0))
+    for point in (OperatingPoint(600.0), OperatingPoint(1500.0, peak_pressure_pa=4e6, harmonics=None),
+                  OperatingPoint(2950.0, harmonics=None, cylinders=scatter), OperatingPoint(2200.0, harmonics=7)):
+        load = engine_load(engine, model, point)
+        full = np.zeros((model.n_dof, load.n_harmonics), complex)
+        full[load.dofs] = load.coefficients
+        for vectors in (load.static[:, None], full.real, full.imag):
+            coef = np.linalg.lstsq(dirs, vectors, rcond=None)[0]
+            assert np.abs(dirs @ coef - vectors).max() <= 1e-12 * np.abs(vectors).max()
+    # Each kind of column is needed: without the centrifugal or the torque column the static load
+    # at speed is not in the span.
+    load = engine_load(engine, model, OperatingPoint(2500.0))
+    for drop in (-2, -1):
+        rest = np.delete(dirs, drop, axis=1)
+        coef = np.linalg.lstsq(rest, load.static, rcond=None)[0]
+        assert np.abs(rest @ coef - load.static).max() > 1e-3 * np.abs(load.static).max()
