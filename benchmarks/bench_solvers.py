@@ -98,9 +98,10 @@ def main():
              "state_space": "particular solutions", "advance_cycle": "cycles (compiled)",
              "_finish_lines": "line integrals"}
     print(f"fast solver, one simulation {total:.3f} s:")
+    cumulative = {fn: sum(v[3] for k, v in stats.stats.items() if k[2] == fn) for fn in parts}
+    cumulative["assemble_states"] -= cumulative["closed_modes"]  # the Rayleigh fit's eigensolution runs inside
     for fn, what in parts.items():
-        t = sum(v[3] for k, v in stats.stats.items() if k[2] == fn)
-        print(f"    {what:36s} {t:.3f} s")
+        print(f"    {what:36s} {cumulative[fn]:.3f} s")
 
     # Throughput: a dataset-like protocol on 2 worker processes.
     rng = np.random.default_rng(0)
