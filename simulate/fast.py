@@ -245,9 +245,13 @@ class StateEigen:
     partner: tuple  # per state: each index's conjugate partner
     t_full: tuple  # per state s: V_{1−s}⁻¹ V_s (None for a linear run)
     carried: tuple  # (lam_h, g_h, rows_h, pair, transfer) as StateSpace holds them
-    r: int
     spec: list  # (row of out_sel, derivative order) of each OUTPUT_ROWS entry
     out_sel: np.ndarray  # the output dofs
+
+    @property
+    def switching(self) -> bool:
+        """Two states (a crack that can open); False: the linear run, one state."""
+        return self.t_full[CLOSED] is not None
 
 
 def state_eigen(reduced: ReducedModel, switch_vector, output_dofs: dict) -> StateEigen:
@@ -325,13 +329,13 @@ def state_eigen(reduced: ReducedModel, switch_vector, output_dofs: dict) -> Stat
         transfer[s, m: m + n1, :n0] = np.where(real_new, 0.0, p_mat.imag)
         transfer[s, m: m + n1, m: m + n0] = np.where(real_new, 0.0, q_mat.imag)
     return StateEigen(tuple(lam), tuple(vec_all), tuple(vinv_all), tuple(g_row), tuple(out_hat_rows), kept,
-                      partner, tuple(t_all), (lam_h, g_h, rows_h, pair, transfer), r, spec, sel)
+                      partner, tuple(t_all), (lam_h, g_h, rows_h, pair, transfer), spec, sel)
 
 
 def state_space(reduced: ReducedModel, eigen: StateEigen, load) -> StateSpace:
     """Both states with the periodic particular solutions of ``load`` (and the jumps they make at
     a switch), on the eigencoordinates of ``eigen`` (:func:`state_eigen` of ``reduced``)."""
-    psi, r, spec = reduced.basis, eigen.r, eigen.spec
+    psi, r, spec = reduced.basis, reduced.basis.shape[1], eigen.spec
     n_h = load.coefficients.shape[1]
     omega_half = 0.5 * load.omega_rad_s
     big_omega = omega_half * np.arange(n_h + 1)
@@ -339,7 +343,7 @@ def state_space(reduced: ReducedModel, eigen: StateEigen, load) -> StateSpace:
     f_hat = np.zeros((r, n_h + 1), complex)
     f_hat[:, 0] = psi.T @ load.static
     f_hat[:, 1:] = psi[load.dofs].T @ load.coefficients
-    linear = eigen.t_full[CLOSED] is None
+    linear = not eigen.switching
     w_hat = []
     for s in (CLOSED, OPEN):
         if s == OPEN and linear:
@@ -864,14 +868,13 @@ class FastSetup:
 
     reduced: ReducedModel
     eigen: StateEigen
-    switching: bool  # a crack that can open (g given)
 
 
 def fast_setup(mass, stiffness: tuple, damping: tuple, load_dirs: np.ndarray, switch_vector, rigid: np.ndarray,
                output_dofs: dict, cutoff_hz: float, dashpots=None, modes=None) -> FastSetup:
     """Reduction (:func:`reduce_model`) and eigendecomposition (:func:`state_eigen`) of both states."""
     reduced = reduce_model(mass, stiffness, damping, load_dirs, switch_vector, rigid, cutoff_hz, dashpots, modes)
-    return FastSetup(reduced, state_eigen(reduced, switch_vector, output_dofs), switch_vector is not None)
+    return FastSetup(reduced, state_eigen(reduced, switch_vector, output_dofs))
 
 
 def breathing_steady_state(mass, stiffness: tuple, damping: tuple, load, switch_vector, hysteresis_relative: float,
@@ -906,7 +909,7 @@ def steady_response(setup: FastSetup, load, hysteresis_relative: float, cycle_s:
         raise InputError(f"band of {band} half-orders exceeds the Nyquist frequency of the {dt:.3g} s grid")
     g_grid = _on_grid(ss.g_hat, k_steps)
     out_grid = np.ascontiguousarray(_on_grid(ss.out_hat, k_steps))
-    switching = setup.switching
+    switching = setup.eigen.switching
     eps = 0.0
     if switching:  # ε_g as the reference sets it: closed steady state, 2048 samples of a cycle (§5.4)
         eps = hysteresis_relative * float(np.max(np.abs(_on_grid(ss.g_hat[0], 2048))))
