@@ -34,6 +34,28 @@ def cpu(fn, *args, **kwargs):
     return out, time.process_time() - t
 
 
+def lapack_floor(crank, engine, crack, repeats: int = 5) -> dict:
+    """CPU seconds of the dense eigensolutions in one fast set-up (the closed modes of the full
+    model up to the cutoff; both states' 2r-state eig and inverse), each the median of repeats."""
+    import math
+
+    import scipy.linalg as sla
+
+    model = FastModelCache().get(crank, engine, crack, SolverSettings().damping, FastSettings().cutoff_hz)
+    k, m = model.states.stiffness[0].toarray(), model.states.mass.toarray()
+    red = model.setup.reduced
+    r = red.basis.shape[1]
+    cutoff = (2 * math.pi * FastSettings().cutoff_hz) ** 2
+    blocks = [np.block([[np.zeros((r, r)), np.eye(r)], [-red.stiffness[s], -red.damping[s]]]) for s in (0, 1)]
+
+    def median_cpu(fn):
+        return float(np.median([cpu(fn)[1] for _ in range(repeats)]))
+
+    modes = median_cpu(lambda: sla.eigh(k, m, subset_by_value=(-np.inf, cutoff)))
+    state = median_cpu(lambda: [np.linalg.inv(sla.eig(a)[1]) for a in blocks])
+    return {"n_dof": k.shape[0], "states": 2 * r, "modes": modes, "state": state, "total": modes + state}
+
+
 def geomean(x):
     return float(np.exp(np.mean(np.log(x))))
 
@@ -51,7 +73,7 @@ def main():
     # cost is printed beside it, once per crankshaft and crack.
     print("case                                   reference s   fast s alone  ratio   fast s shared  ratio  "
           "set-up s   cycles")
-    alone, shared, setups, caches = [], [], {}, {}
+    alone, shared, setups, caches, floor_cases = [], [], {}, {}, []
     for rpm, harm, crack in ((600.0, 40, Crack(16, 0.2)), (1500.0, 40, Crack(16, 0.2)),
                              (3000.0, 40, Crack(16, 0.2)), (1500.0, None, Crack(16, 0.2)),
                              (1500.0, 40, Crack(5, 0.2)), (1500.0, 40, None)):
@@ -64,6 +86,8 @@ def main():
                                    FastSettings().cutoff_hz)
         _, t_shared = cpu(run_fast, crank, engine, point, crack, cache=caches[crack])
         alone.append(t_ref / t_alone)
+        if harm == 40 and crack == Crack(16, 0.2):
+            floor_cases.append((rpm, t_ref, t_shared))
         shared.append(t_ref / t_shared)
         label = f"{rpm:5.0f} rpm {'all' if harm is None else harm:>3} harm " + (
             f"crack {crack.element}:{crack.depth_ratio:g}" if crack else "no crack")
@@ -102,6 +126,19 @@ def main():
     cumulative["assemble_states"] -= cumulative["closed_modes"]  # the Rayleigh fit's eigensolution runs inside
     for fn, what in parts.items():
         print(f"    {what:36s} {cumulative[fn]:.3f} s")
+
+    # What bounds a simulation that pays its own set-up: the dense eigensolutions an exact
+    # per-engine set-up cannot skip — the closed state's generalized eigenproblem of the full model
+    # (modes up to the cutoff) and both crack states' 2r-state eigendecompositions with V⁻¹ —
+    # timed alone on this model, plus the per-operating-point work of the shared column.
+    floor = lapack_floor(crank, engine, Crack(16, 0.2))
+    print(f"dense eigensolutions of one set-up, timed alone: {floor['total']:.3f} s (full model "
+          f"{floor['n_dof']} dof, modes to the cutoff: {floor['modes']:.3f} s; two {floor['states']}-state "
+          f"eigendecompositions and inverses: {floor['state']:.3f} s)")
+    for (rpm, t_ref_case, t_point) in floor_cases:
+        print(f"    {rpm:5.0f} rpm, 40 harm, crack 16:0.2: an isolated simulation needs at least "
+              f"{floor['total'] + t_point:.3f} s (the eigensolutions + {t_point:.4f} s of per-operating-point "
+              f"work): at most {t_ref_case / (floor['total'] + t_point):.0f}x, with assembly and reduction free")
 
     # Throughput: a dataset-like protocol on 2 worker processes.
     rng = np.random.default_rng(0)

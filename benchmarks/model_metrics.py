@@ -8,6 +8,12 @@ probability of detection and the depth error per depth band, per web and per spe
 POD of shallow cracks at a threshold set to exactly 1% false alarms on the test's healthy engines.
 
     python benchmarks/model_metrics.py RUN_DIR/model.pt TEST.h5 [--resamples 50] [--json OUT.json]
+    python benchmarks/model_metrics.py RUN_DIR/model.pt --validation
+
+``--validation`` scores the model's own validation split of its training file instead: the place
+to compare training settings without looking at a held-out file. The alarm threshold, temperature
+and conformal margin are fitted there, so its false-alarm rate, ECE and coverage are in-sample;
+AUC, depth error and location are not (only the epoch was chosen on its loss).
 """
 
 import argparse
@@ -25,7 +31,8 @@ BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
 SHALLOW = (0.02, 0.05, 0.08, 0.10, 0.15, 0.20)
 
 
-def model_scores(model_path, test_path):
+def model_scores(model_path, test_path=None):
+    """The model's scores on ``test_path`` (None: on its own validation split) and their labels."""
     model, ckpt = load_model(model_path)
     train_path = ckpt["dataset_path"]
     train = read_table(train_path)
@@ -33,11 +40,15 @@ def model_scores(model_path, test_path):
     va = np.searchsorted(train.index, split["validation"])
     inputs = checkpoint_inputs(ckpt, model_path)
     norm = Normalizer.from_state(ckpt["normalizer"])
-    test = read_table(test_path)
     xv, rv = norm.apply(read_features(train_path, train.index[va], **inputs), train.rpm[va])
-    xt, rt = norm.apply(read_features(test_path, test.index, **inputs), test.rpm)
+    if test_path is None:
+        test, rows, xt, rt = train, va, xv, rv
+    else:
+        test = read_table(test_path)
+        rows = np.arange(len(test.index))
+        xt, rt = norm.apply(read_features(test_path, test.index, **inputs), test.rpm)
     scored = model_scored(model, ckpt, xv, rv, ~train.cracked[va], xt, rt)
-    t = {"cracked": test.cracked, "depth": test.depth, "web": test.web, "rpm": test.rpm}
+    t = {"cracked": test.cracked[rows], "depth": test.depth[rows], "web": test.web[rows], "rpm": test.rpm[rows]}
     return scored, t, test.web_elements
 
 
@@ -75,10 +86,13 @@ def breakdown(s: Scored, t: dict, web_elements) -> dict:
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("model")
-    p.add_argument("test")
+    p.add_argument("test", nargs="?", help="a test file (omit with --validation)")
+    p.add_argument("--validation", action="store_true", help="score the model's own validation split instead")
     p.add_argument("--resamples", type=int, default=50)
     p.add_argument("--json", metavar="OUT.json")
     args = p.parse_args()
+    if args.validation == (args.test is not None):
+        p.error("give a TEST.h5 or --validation, not both")
     s, t, webs = model_scores(args.model, args.test)
     m = s.metrics(t, np.random.default_rng(1), args.resamples)
     for k in METRIC_KEYS:

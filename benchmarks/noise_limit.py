@@ -57,11 +57,9 @@ def _healthy(config, draw, n_band) -> np.ndarray:
     return sample_lines(config, sample_case(config, healthy), n_band)[2]
 
 
-def nuisance_columns(config, draw, n_band, step: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
-    """Forward-difference derivatives of the healthy lines, one column per parameter the detector
-    fits, in parameter order: speed first, then the nuisances the protocol draws. Returns
-    (base lines (channels, n_band), J (channels·n_band, parameters))."""
-    base = _healthy(config, draw, n_band)
+def nuisance_variants(config, draw, step: float = 1e-3) -> list:
+    """The draw with one fitted parameter moved at a time, in parameter order: speed first (by
+    ``step`` relative), then the nuisances the protocol draws (angles by 100·step degrees)."""
     variants = [replace(draw, rpm=draw.rpm * (1 + step))]
     if config.pressure_scatter > 0 or config.weak_probability > 0 or config.misfire_probability > 0:
         for j in range(len(draw.cylinder_peak_pressure_pa)):
@@ -90,7 +88,17 @@ def nuisance_columns(config, draw, n_band, step: float = 1e-3) -> tuple[np.ndarr
                 f = [list(row) for row in draw.section_factors]
                 f[j][k] *= 1 + step
                 variants.append(replace(draw, section_factors=tuple(tuple(row) for row in f)))
-    cols = [(_healthy(config, v, n_band) - base).ravel() / step for v in variants]
+    return variants
+
+
+def nuisance_columns(config, draw, n_band, step: float = 1e-3, lines=None) -> tuple[np.ndarray, np.ndarray]:
+    """Forward-difference derivatives of a draw's lines, one column per parameter the detector
+    fits (:func:`nuisance_variants`). ``lines(config, draw, n_band)`` gives the lines
+    differentiated (default: the healthy ones, the crack held shut). Returns
+    (base lines (channels, n_band), J (channels·n_band, parameters))."""
+    lines = _healthy if lines is None else lines
+    base = lines(config, draw, n_band)
+    cols = [(lines(config, v, n_band) - base).ravel() / step for v in nuisance_variants(config, draw, step)]
     return base, np.array(cols).T
 
 
