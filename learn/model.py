@@ -36,7 +36,6 @@ class ModelConfig:
     use_rpm: bool = True  # True for checkpoints older than the option; TrainConfig (shipped: False) sets it
     hz_rows: int = 0  # > 0: the last rows are a fixed-Hz grid (learn.data.hz_view), read by a branch of their own
     speed_adversary: bool = False  # a head guessing the speed, which the trunk learns to confuse (training only)
-    depth_per_web: bool = False  # one depth head per web, mixed by the location probabilities (see forward)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -57,7 +56,7 @@ class CrackNet(nn.Module):
             nn.Linear(cfg.hidden, cfg.hidden), nn.GELU(),
         )
         self.presence = nn.Linear(cfg.hidden, 1)
-        self.depth = nn.Linear(cfg.hidden, len(QUANTILES) * (cfg.webs if cfg.depth_per_web else 1))
+        self.depth = nn.Linear(cfg.hidden, len(QUANTILES))
         self.location = nn.Linear(cfg.hidden, cfg.webs)
         # Adversarial training with the speed as the domain: this head learns to read the speed
         # from the shared features, and the trunk learns to make it guess the mean speed (the
@@ -77,22 +76,11 @@ class CrackNet(nn.Module):
     def forward(self, x: torch.Tensor, rpm: torch.Tensor) -> dict[str, torch.Tensor]:
         h = self._flat(x)
         h = self.trunk(torch.cat([h, rpm[:, None]], dim=1) if self.cfg.use_rpm else h)
-        location = self.location(h)
-        q = self.depth(h).reshape(h.shape[0], -1, len(QUANTILES))  # (n, 1 or webs, 3)
+        q = self.depth(h)
         # Quantiles in order by construction: q50, then non-negative offsets either side.
-        mid = q[..., 1]
-        depth = torch.stack([mid - nn.functional.softplus(q[..., 0]), mid, mid + nn.functional.softplus(q[..., 2])], -1)
-        if self.cfg.depth_per_web:
-            # The same depth makes a different signature at each web (physics.md §3: the webs' own
-            # sections and their place between the bearings), so each web gets its own linear map
-            # from the shared features; the estimate is their mean weighted by the location
-            # probabilities, held fixed here so that the depth loss trains the heads and leaves the
-            # location logits to their own loss. A mixture of ordered triples stays ordered.
-            weight = torch.softmax(location.detach(), dim=1)
-            depth = torch.einsum("nw,nwq->nq", weight, depth)
-        else:
-            depth = depth[:, 0]
-        out = {"presence": self.presence(h)[:, 0], "depth": depth, "location": location}
+        mid = q[:, 1]
+        depth = torch.stack([mid - nn.functional.softplus(q[:, 0]), mid, mid + nn.functional.softplus(q[:, 2])], 1)
+        out = {"presence": self.presence(h)[:, 0], "depth": depth, "location": self.location(h)}
         if self.speed is not None:
             # The head's guess from features it cannot change (its own loss), and its guess with its
             # weights frozen, whose gradient reaches only the trunk (the confusion loss).

@@ -63,7 +63,6 @@ class TrainConfig:
     weight_speed_adversary: float = 0.0  # > 0: + w·(speed head's MSE + its frozen guess², the trunk's confusion loss) (learn.model)
     train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged
     healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
-    depth_per_web: bool = False  # learn.model.ModelConfig.depth_per_web: a depth head per web
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -78,7 +77,7 @@ def load_train_config(path, **overrides) -> TrainConfig:
                     "weight_speed_adversary"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
-        for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm", "depth_per_web"):
+        for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm"):
             flag = t.raw(key, getattr(d, key), "true or false")
             if not isinstance(flag, bool):
                 raise t.fail(key, "must be true or false")
@@ -186,7 +185,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     mcfg = ModelConfig(channels=x.shape[1], half_orders=x.shape[2], webs=len(table.web_elements),
                        width=cfg.width, hidden=cfg.hidden, dropout=cfg.dropout, bottleneck=cfg.bottleneck,
                        use_rpm=cfg.use_rpm, hz_rows=len(table.channels) if cfg.hz_view else 0,
-                       speed_adversary=cfg.weight_speed_adversary > 0, depth_per_web=cfg.depth_per_web)
+                       speed_adversary=cfg.weight_speed_adversary > 0)
     model = CrackNet(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)

@@ -410,35 +410,3 @@ def test_speed_adversary_trains_the_head_on_the_speed_and_the_trunk_to_confuse_i
     assert "val_speed_mse" in ckpt["history"][-1] and ckpt["history"][-1]["val_loss"] == pytest.approx(
         TINY.weight_presence * ckpt["history"][-1]["val_presence"] + TINY.weight_depth * ckpt["history"][-1]["val_depth"]
         + TINY.weight_location * ckpt["history"][-1]["val_location"], rel=1e-5)  # early stopping ignores the adversary
-
-
-def test_depth_per_web_mixes_each_webs_quantiles_by_the_location_probabilities(learnable, tmp_path):
-    """depth_per_web: one ordered quantile triple per web, the estimate their mean weighted by
-    softmax(location) — computed here from the head's own outputs; the depth loss leaves the
-    location logits alone (their weights get no gradient from it); off, the head has 3 outputs."""
-    from learn.model import QUANTILES, CrackNet, ModelConfig
-
-    torch.manual_seed(0)
-    cfg = ModelConfig(channels=12, half_orders=80, webs=3, width=4, hidden=16, use_rpm=False, depth_per_web=True)
-    net = CrackNet(cfg).eval()
-    x, rpm = torch.randn(5, 12, 80), torch.randn(5)
-    out = net(x, rpm)
-    h = net.trunk(net._flat(x))
-    raw = net.depth(h).reshape(5, 3, len(QUANTILES))
-    sp = torch.nn.functional.softplus
-    per_web = torch.stack([raw[..., 1] - sp(raw[..., 0]), raw[..., 1], raw[..., 1] + sp(raw[..., 2])], -1)
-    weight = torch.softmax(net.location(h), dim=1)
-    expected = (weight[:, :, None] * per_web).sum(1)
-    assert net.depth.out_features == 3 * len(QUANTILES)
-    assert torch.allclose(out["depth"], expected, atol=1e-6)
-    assert torch.all(out["depth"][:, 0] <= out["depth"][:, 1]) and torch.all(out["depth"][:, 1] <= out["depth"][:, 2])
-    net.zero_grad()
-    out["depth"].sum().backward()
-    assert net.location.weight.grad is None or net.location.weight.grad.abs().max() == 0
-    assert net.depth.weight.grad.abs().max() > 0
-    assert CrackNet(ModelConfig(channels=12, half_orders=80, webs=3, width=4, hidden=16)).depth.out_features == 3
-    # Through the training config: the checkpoint carries the flag and loads.
-    run = tmp_path / "per_web"
-    train(learnable, run, dataclasses.replace(TINY, epochs=2, depth_per_web=True), progress=False)
-    model, ckpt = load_model(run / "model.pt")
-    assert model.cfg.depth_per_web and ckpt["state_dict"]["depth.weight"].shape[0] == 3 * model.cfg.webs
