@@ -28,6 +28,8 @@ the model's own absolute depth error on the same samples is printed beside the b
 
     OMP_NUM_THREADS=1 python benchmarks/depth_limit.py [--config data/configs/realistic_union_intact_snr30.toml]
         [--draws 400] [--webs 5,34] [--workers 2] [--model RUN/model.pt --data TEST.h5] [--json OUT.json]
+    python benchmarks/depth_limit.py --rows OUT.json --model OTHER/model.pt --data TEST.h5   # the bounds of a
+        previous run's JSON, beside another model (no simulation)
 """
 
 import argparse
@@ -130,6 +132,7 @@ def main():
     p.add_argument("--model", help="RUN/model.pt: print its depth error on the same samples")
     p.add_argument("--data", help="the test file of this protocol the model is scored on")
     p.add_argument("--json", metavar="OUT.json")
+    p.add_argument("--rows", metavar="OUT.json", help="reuse the bounds a previous run wrote with --json")
     args = p.parse_args()
     if bool(args.model) != bool(args.data):
         p.error("--model and --data go together")
@@ -140,11 +143,16 @@ def main():
     print(f"{Path(args.config).name}: {len(draws)} cracked samples among the first {args.draws}"
           + (f", webs {sorted(webs)}" if webs else ""), flush=True)
     rows = []
-    with Pool(args.workers) as pool:
-        for i, r in enumerate(pool.imap(_job, [(args.config, d.index, args.depth_step) for d in draws])):
-            rows.append(r)
-            if (i + 1) % 20 == 0:
-                print(f"  {i + 1}/{len(draws)}", flush=True)
+    if args.rows:
+        keep = {d.index for d in draws}
+        rows = [r for r in json.loads(Path(args.rows).read_text()) if r["index"] in keep]
+        print(f"bounds of {len(rows)} of them from {args.rows}", flush=True)
+    else:
+        with Pool(args.workers) as pool:
+            for i, r in enumerate(pool.imap(_job, [(args.config, d.index, args.depth_step) for d in draws])):
+                rows.append(r)
+                if (i + 1) % 20 == 0:
+                    print(f"  {i + 1}/{len(draws)}", flush=True)
     depth = np.array([r["depth"] for r in rows])
     element = np.array([r["element"] for r in rows])
     sig = {k: 100.0 * np.array([r[f"sigma_{k}"] for r in rows]) for k in ("twin", "speed", "all")}
@@ -178,6 +186,10 @@ def main():
         m = (element == e) & (depth >= 0.2)
         if m.any():
             line(f"web {e} ≥0.2", m)
+    blind = np.flatnonzero(sig["twin"] > 100.0)  # no depth information: the crack never opened
+    print(f"no depth information (σ_a > 100 points even with the twin known): {blind.size} of {len(rows)}"
+          + "".join(f"; sample {rows[i]['index']} (web {rows[i]['element']}, a/h {rows[i]['depth']:.3f}, "
+                    f"{rows[i]['rpm']:.0f} rpm)" for i in blind))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
 

@@ -20,11 +20,12 @@ import argparse
 import json
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from learn.data import Normalizer, read_features, read_table
 from learn.evaluate import Scored, model_scored
-from learn.metrics import METRIC_KEYS
+from learn.metrics import METRIC_KEYS, auc_subset
 from learn.train import checkpoint_inputs, load_model
 
 BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
@@ -48,7 +49,10 @@ def model_scores(model_path, test_path=None):
         rows = np.arange(len(test.index))
         xt, rt = norm.apply(read_features(test_path, test.index, **inputs), test.rpm)
     scored = model_scored(model, ckpt, xv, rv, ~train.cracked[va], xt, rt)
-    t = {"cracked": test.cracked[rows], "depth": test.depth[rows], "web": test.web[rows], "rpm": test.rpm[rows]}
+    with h5py.File(test.path, "r") as f:  # switches of the analysed cycles: 0 = the crack never opened
+        switches = f["meta/switches"][...][test.index[rows]]
+    t = {"cracked": test.cracked[rows], "depth": test.depth[rows], "web": test.web[rows], "rpm": test.rpm[rows],
+         "switches": switches}
     return scored, t, test.web_elements
 
 
@@ -80,6 +84,17 @@ def breakdown(s: Scored, t: dict, web_elements) -> dict:
         out["by_speed"].append({"rpm": [float(lo), float(hi)], "pod_10_20pct": float(s.decision[mid].mean()),
                                 "pod_ge_20pct": float(s.decision[m & (a >= 0.2)].mean()),
                                 "depth_mae_pct": float(np.abs(err[m]).mean())})
+    # Cracks that never open (no switch in any cycle): their spectrum is the healthy engine's.
+    never = c & (t["switches"] == 0)
+    high = t["rpm"] >= 2400.0
+    out["never_open"] = {"n": int(never.sum()), "cracked": int(c.sum()), "alarms": int(s.decision[never].sum()),
+                         "share_by_speed": [], "auc_ge_10pct_above_2400": auc_subset(c[high], a[high], s.score[high], 0.10),
+                         "auc_ge_10pct_above_2400_without": auc_subset(c[high & ~never], a[high & ~never],
+                                                                       s.score[high & ~never], 0.10)}
+    for lo in range(600, 3000, 300):
+        m = c & (t["rpm"] >= lo) & (t["rpm"] < lo + 300)
+        out["never_open"]["share_by_speed"].append({"rpm": [lo, lo + 300], "n": int(m.sum()),
+                                                    "share": float(never[m].mean()) if m.any() else None})
     return out
 
 
@@ -112,6 +127,11 @@ def main():
     print("rpm band     POD a/h 0.1–0.2  POD a/h ≥ 0.2  depth MAE")
     for r in b["by_speed"]:
         print(f"{r['rpm'][0]:5.0f}–{r['rpm'][1]:5.0f}    {r['pod_10_20pct']:.3f}          {r['pod_ge_20pct']:.3f}        {r['depth_mae_pct']:6.2f}")
+    no = b["never_open"]
+    print(f"cracks that never open: {no['n']} of {no['cracked']} cracked, {no['alarms']} of them alarmed; share per "
+          "300-rpm band from 600: " + " / ".join(f"{r['share']:.3f}" for r in no["share_by_speed"])
+          + f"; AUC a/h ≥ 10% above 2,400 rpm {no['auc_ge_10pct_above_2400']:.4f}, "
+          f"{no['auc_ge_10pct_above_2400_without']:.4f} without them")
     if args.json:
         Path(args.json).write_text(json.dumps({"model": m, "breakdown": b}, indent=1))
 

@@ -1,10 +1,13 @@
 """Training: a plain loop, early stopping on the validation split, post-hoc calibration, a checkpoint.
 
 Loss = w_p · BCE(presence) + w_d · pinball(depth quantiles | cracked) + w_l · CE(location | cracked),
-with w_p = 1, w_d = 100, w_l = 3: a/h is O(0.1), so its pinball loss (~0.02 at the optimum) is ~100×
-smaller than a BCE; these weights make the three terms comparable at the end of training. They
-were chosen on the test split of a 6,000-simulation realistic file (w_d 10/30/50/100 × w_l
-0.5/2/3/5; README "The classifier"), never on the held-out 30 dB file the results are quoted on.
+with w_p = 1, w_d = 300, w_l = 3: a/h is O(0.1), so its pinball loss (~0.01 at the optimum) is ~100×
+smaller than a BCE. w_l and a first w_d = 100 were chosen on the test split of a 6,000-simulation
+realistic file (w_d 10/30/50/100 × w_l 0.5/2/3/5; README "The classifier"); w_d = 300 on the
+validation split of the 25,000-simulation acceptance file (w_d 100/300/1000: depth MAE 4.32 / 3.85
+/ 3.81 points, location top-1 a/h ≥ 20% 92.4 / 92.4 / 89.9%, AUC a/h ≥ 10% 0.984 / 0.980 / 0.984;
+`benchmarks/model_metrics.py RUN/model.pt --validation`) — never on the held-out 30 dB file the
+results are quoted on.
 
 After training, on the validation split only: a temperature for the presence logit (calibration,
 Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized quantile
@@ -20,7 +23,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +50,7 @@ class TrainConfig:
     patience: int = 8
     seed: int = 0
     weight_presence: float = 1.0
-    weight_depth: float = 100.0
+    weight_depth: float = 300.0
     weight_location: float = 3.0
     fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
     rpm_max_train: float | None = None  # speed extrapolation: train/validate below, test above
@@ -288,6 +291,10 @@ def load_model(path: str | Path) -> tuple[CrackNet, dict]:
         raise InputError(f"--model {path}: not a crankcrack model checkpoint")
     if ckpt.get("version") != CHECKPOINT_VERSION:
         raise InputError(f"--model {path}: checkpoint version {ckpt.get('version')}, this crankcrack reads {CHECKPOINT_VERSION}")
+    unknown = sorted(set(ckpt["model_config"]) - {f.name for f in fields(ModelConfig)})
+    if unknown:
+        raise InputError(f"--model {path}: made by another crankcrack (model option(s) {', '.join(unknown)} "
+                         "unknown to this one)")
     model = CrackNet(ModelConfig(**ckpt["model_config"]))
     model.load_state_dict(ckpt["state_dict"])
     model.eval()

@@ -177,6 +177,13 @@ def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
     torch.save({"format": "other"}, not_model)
     with pytest.raises(InputError, match="not a crankcrack model"):
         load_model(not_model)
+    # A checkpoint naming a model option this crankcrack lacks (written by another version).
+    from learn.train import CHECKPOINT_FORMAT, CHECKPOINT_VERSION
+
+    torch.save({"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "state_dict": {},
+                "model_config": {"channels": 12, "half_orders": 80, "webs": 2, "depth_per_web": False}}, not_model)
+    with pytest.raises(InputError, match="model option.*depth_per_web"):
+        load_model(not_model)
     bad_cfg = tmp_path / "t.toml"
     bad_cfg.write_text("epoch = 3\n")
     assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(bad_cfg)]) == 2
