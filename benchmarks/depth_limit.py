@@ -40,12 +40,14 @@ from dataclasses import replace
 from multiprocessing import Pool
 from pathlib import Path
 
+import h5py
 import numpy as np
 from scipy.stats import truncnorm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from noise_limit import nuisance_columns  # noqa: E402  (a sibling study script)
 
+from learn.data import read_table  # noqa: E402
 from simulate.crack import CRACK_MODELS, depth_limit  # noqa: E402
 from simulate.generate import noise_variance_per_line, sample_lines  # noqa: E402
 from simulate.protocol import band_lines, draw_sample, load_config, sample_case  # noqa: E402
@@ -100,16 +102,14 @@ def _job(args):
     return depth_information(config, draw_sample(config, index), step)
 
 
-def model_errors(model_path, data_path, rows, config) -> np.ndarray:
+def model_errors(model_path, data_path, rows) -> np.ndarray:
     """The model's |depth error| (points) on the studied samples, matched by draw index."""
     from model_metrics import model_scores
 
-    scored, t, _ = model_scores(model_path, data_path)
-    import h5py
-
+    scored, t, _ = model_scores(model_path, data_path)  # over the file's simulated rows, in order
     with h5py.File(data_path, "r") as f:
-        index = f["axes/sample"][...]
-    position = {int(i): k for k, i in enumerate(index)}
+        sample_ids = f["axes/sample"][...][read_table(data_path).index]
+    position = {int(i): k for k, i in enumerate(sample_ids)}
     err = np.full(len(rows), np.nan)
     for n, r in enumerate(rows):
         k = position.get(r["index"])
@@ -157,7 +157,7 @@ def main():
     element = np.array([r["element"] for r in rows])
     sig = {k: 100.0 * np.array([r[f"sigma_{k}"] for r in rows]) for k in ("twin", "speed", "all")}
     mae = {k: 100.0 * bayes_mae(depth, v / 100.0, config.depth_range) for k, v in sig.items()}
-    model = model_errors(args.model, args.data, rows, config) if args.model else None
+    model = model_errors(args.model, args.data, rows) if args.model else None
     for n, r in enumerate(rows):
         r.update({f"bayes_mae_{k}_pct": float(mae[k][n]) for k in mae})
         if model is not None:

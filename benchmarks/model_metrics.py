@@ -128,10 +128,14 @@ def main():
     for r in b["by_speed"]:
         print(f"{r['rpm'][0]:5.0f}–{r['rpm'][1]:5.0f}    {r['pod_10_20pct']:.3f}          {r['pod_ge_20pct']:.3f}        {r['depth_mae_pct']:6.2f}")
     no = b["never_open"]
+
+    def fmt(x, digits):  # a band or subset without samples (another protocol's speeds) prints —
+        return "—" if x is None else f"{x:.{digits}f}"
+
     print(f"cracks that never open: {no['n']} of {no['cracked']} cracked, {no['alarms']} of them alarmed; share per "
-          "300-rpm band from 600: " + " / ".join(f"{r['share']:.3f}" for r in no["share_by_speed"])
-          + f"; AUC a/h ≥ 10% above 2,400 rpm {no['auc_ge_10pct_above_2400']:.4f}, "
-          f"{no['auc_ge_10pct_above_2400_without']:.4f} without them")
+          "300-rpm band from 600: " + " / ".join(fmt(r["share"], 3) for r in no["share_by_speed"])
+          + f"; AUC a/h ≥ 10% above 2,400 rpm {fmt(no['auc_ge_10pct_above_2400'], 4)}, "
+          f"{fmt(no['auc_ge_10pct_above_2400_without'], 4)} without them")
     if args.json:
         Path(args.json).write_text(json.dumps({"model": m, "breakdown": b}, indent=1))
 
