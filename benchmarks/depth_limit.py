@@ -40,14 +40,12 @@ from dataclasses import replace
 from multiprocessing import Pool
 from pathlib import Path
 
-import h5py
 import numpy as np
 from scipy.stats import truncnorm
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from noise_limit import nuisance_columns  # noqa: E402  (a sibling study script)
 
-from learn.data import read_table  # noqa: E402
 from simulate.crack import CRACK_MODELS, depth_limit  # noqa: E402
 from simulate.generate import noise_variance_per_line, sample_lines  # noqa: E402
 from simulate.protocol import band_lines, draw_sample, load_config, sample_case  # noqa: E402
@@ -71,7 +69,7 @@ def depth_information(config, draw, depth_step: float) -> dict:
     lo = draw.depth_ratio - depth_step
     d_depth = (_cracked(config, replace(draw, depth_ratio=hi), n_band)
                - _cracked(config, replace(draw, depth_ratio=lo), n_band)) / (hi - lo)
-    _, jac = nuisance_columns(config, draw, n_band, lines=_cracked)
+    _, jac = nuisance_columns(config, draw, n_band, lines=_cracked, base=cracked)
     g = (d_depth / sigma).ravel()
     jac = jac / sigma.ravel()[:, None]
 
@@ -107,9 +105,7 @@ def model_errors(model_path, data_path, rows) -> np.ndarray:
     from model_metrics import model_scores
 
     scored, t, _ = model_scores(model_path, data_path)  # over the file's simulated rows, in order
-    with h5py.File(data_path, "r") as f:
-        sample_ids = f["axes/sample"][...][read_table(data_path).index]
-    position = {int(i): k for k, i in enumerate(sample_ids)}
+    position = {int(i): k for k, i in enumerate(t["sample"])}
     err = np.full(len(rows), np.nan)
     for n, r in enumerate(rows):
         k = position.get(r["index"])

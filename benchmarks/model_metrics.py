@@ -51,8 +51,9 @@ def model_scores(model_path, test_path=None):
     scored = model_scored(model, ckpt, xv, rv, ~train.cracked[va], xt, rt)
     with h5py.File(test.path, "r") as f:  # switches of the analysed cycles: 0 = the crack never opened
         switches = f["meta/switches"][...][test.index[rows]]
+        sample = f["axes/sample"][...][test.index[rows]]  # the protocol's draw index of each row
     t = {"cracked": test.cracked[rows], "depth": test.depth[rows], "web": test.web[rows], "rpm": test.rpm[rows],
-         "switches": switches}
+         "switches": switches, "sample": sample}
     return scored, t, test.web_elements
 
 

@@ -91,13 +91,14 @@ def nuisance_variants(config, draw, step: float = 1e-3) -> list:
     return variants
 
 
-def nuisance_columns(config, draw, n_band, step: float = 1e-3, lines=None) -> tuple[np.ndarray, np.ndarray]:
+def nuisance_columns(config, draw, n_band, step: float = 1e-3, lines=None, base=None) -> tuple[np.ndarray, np.ndarray]:
     """Forward-difference derivatives of a draw's lines, one column per parameter the detector
     fits (:func:`nuisance_variants`). ``lines(config, draw, n_band)`` gives the lines
-    differentiated (default: the healthy ones, the crack held shut). Returns
-    (base lines (channels, n_band), J (channels·n_band, parameters))."""
+    differentiated (default: the healthy ones, the crack held shut); ``base``, the draw's own
+    lines if the caller has them already. Returns (base lines (channels, n_band), J
+    (channels·n_band, parameters))."""
     lines = _healthy if lines is None else lines
-    base = lines(config, draw, n_band)
+    base = lines(config, draw, n_band) if base is None else base
     cols = [(lines(config, v, n_band) - base).ravel() / step for v in nuisance_variants(config, draw, step)]
     return base, np.array(cols).T
 
