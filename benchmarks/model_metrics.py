@@ -9,11 +9,14 @@ POD of shallow cracks at a threshold set to exactly 1% false alarms on the test'
 
     python benchmarks/model_metrics.py RUN_DIR/model.pt TEST.h5 [--resamples 50] [--json OUT.json]
     python benchmarks/model_metrics.py RUN_DIR/model.pt --validation
+    python benchmarks/model_metrics.py RUN_DIR/model.pt --training
 
 ``--validation`` scores the model's own validation split of its training file instead: the place
 to compare training settings without looking at a held-out file. The alarm threshold, temperature
 and conformal margin are fitted there, so its false-alarm rate, ECE and coverage are in-sample;
-AUC, depth error and location are not (only the epoch was chosen on its loss).
+AUC, depth error and location are not (only the epoch was chosen on its loss). ``--training``
+scores its training split (threshold and calibration still from validation): how well the
+network fits what it learned from — an error as large there as on validation is underfitting.
 """
 
 import argparse
@@ -32,17 +35,21 @@ BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
 SHALLOW = (0.02, 0.05, 0.08, 0.10, 0.15, 0.20)
 
 
-def model_scores(model_path, test_path=None):
-    """The model's scores on ``test_path`` (None: on its own validation split) and their labels."""
+def model_scores(model_path, test_path=None, split="validation"):
+    """The model's scores on ``test_path`` (None: on its own ``split`` of its training file, the
+    "validation" or "training" one) and their labels."""
     model, ckpt = load_model(model_path)
     train_path = ckpt["dataset_path"]
     train = read_table(train_path)
-    split = np.load(Path(model_path).parent / "split.npz")
-    va = np.searchsorted(train.index, split["validation"])
+    split_rows = np.load(Path(model_path).parent / "split.npz")
+    va = np.searchsorted(train.index, split_rows["validation"])
     inputs = checkpoint_inputs(ckpt, model_path)
     norm = Normalizer.from_state(ckpt["normalizer"])
     xv, rv = norm.apply(read_features(train_path, train.index[va], **inputs), train.rpm[va])
-    if test_path is None:
+    if test_path is None and split == "training":
+        test, rows = train, np.searchsorted(train.index, split_rows["train"])
+        xt, rt = norm.apply(read_features(train_path, train.index[rows], **inputs), train.rpm[rows])
+    elif test_path is None:
         test, rows, xt, rt = train, va, xv, rv
     else:
         test = read_table(test_path)
@@ -104,12 +111,13 @@ def main():
     p.add_argument("model")
     p.add_argument("test", nargs="?", help="a test file (omit with --validation)")
     p.add_argument("--validation", action="store_true", help="score the model's own validation split instead")
+    p.add_argument("--training", action="store_true", help="score the model's own training split instead")
     p.add_argument("--resamples", type=int, default=50)
     p.add_argument("--json", metavar="OUT.json")
     args = p.parse_args()
-    if args.validation == (args.test is not None):
-        p.error("give a TEST.h5 or --validation, not both")
-    s, t, webs = model_scores(args.model, args.test)
+    if (args.validation or args.training) == (args.test is not None) or (args.validation and args.training):
+        p.error("give one of TEST.h5, --validation, --training")
+    s, t, webs = model_scores(args.model, args.test, "training" if args.training else "validation")
     m = s.metrics(t, np.random.default_rng(1), args.resamples)
     for k in METRIC_KEYS:
         ci = m["ci95"].get(k)

@@ -178,6 +178,26 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None, ab
     return result
 
 
+def read_spectra(path, rows: np.ndarray) -> np.ndarray:
+    """The stored (noisy) amplitudes (n, channels, K) of the given file rows, in that order (the
+    whole array is read: a training file fits in memory, and h5py's point selection is slow)."""
+    with open_dataset(path) as f:
+        return read(f, "spectra")[np.asarray(rows)]
+
+
+def lower_snr(spectra: np.ndarray, noise_rms: np.ndarray, snr_db: np.ndarray, target_db: np.ndarray,
+              rng: np.random.Generator) -> np.ndarray:
+    """The amplitudes (n, c, K) as measured at the lower SNR ``target_db`` (n,): circular complex
+    noise of the missing power added to each line (simulate.generate.add_noise's law: E|n|² =
+    noise_rms² per line at ``snr_db``). Exact in law, not an approximation: a stored amplitude |A + n₁|
+    is a phasor of unknown phase, and since n₂ is circular, ||A + n₁| e^{iψ} + n₂| has the law of
+    |A + n₁ + n₂| whatever ψ — the stored record at the lower SNR, with fresh noise."""
+    gain = np.maximum(10.0 ** ((np.asarray(snr_db) - np.asarray(target_db)) / 10.0) - 1.0, 0.0)  # extra/old power
+    sigma = np.sqrt(0.5 * gain[:, None] * np.asarray(noise_rms, np.float64) ** 2)[:, :, None]  # per component
+    z = rng.standard_normal((2,) + spectra.shape)
+    return np.abs(spectra + sigma * (z[0] + 1j * z[1])).astype(np.float32)
+
+
 @dataclass(frozen=True)
 class Normalizer:
     """Per-(channel, line) mean and std of the log spectra, and of rpm — training split only."""

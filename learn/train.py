@@ -9,6 +9,10 @@ validation split of the 25,000-simulation acceptance file (w_d 100/300/1000: dep
 `benchmarks/model_metrics.py RUN/model.pt --validation`) — never on the held-out 30 dB file the
 results are quoted on.
 
+Optional noise augmentation (``noise_augmentation``, off in the shipped config): each epoch a share
+of the training records is re-measured at a lower SNR with fresh noise of the generator's law
+(learn.data.lower_snr), seeded by epoch so that the same seed still gives the same weights.
+
 After training, on the validation split only: a temperature for the presence logit (calibration,
 Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized quantile
 regression, Romano et al. 2019). The checkpoint holds plain tensors and numbers only — state_dict,
@@ -30,11 +34,13 @@ import numpy as np
 import torch
 from torch import nn
 
+from simulate.dataset import open_dataset, read
 from simulate.errors import InputError
 from simulate.healthy_table import load_table
 from simulate.tomlread import Table as TomlTable, read_toml
 
-from .data import Normalizer, dataset_hash, read_features, read_table, split_indices
+from .data import (Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
+                   read_table, split_indices)
 from .model import CrackNet, ModelConfig, pinball
 
 CHECKPOINT_FORMAT = "crankcrack.model"
@@ -66,6 +72,7 @@ class TrainConfig:
     weight_speed_adversary: float = 0.0  # > 0: + w·(speed head's MSE + its frozen guess², the trunk's confusion loss) (learn.model)
     train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged
     healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
+    noise_augmentation: float = 0.0  # per epoch, this share of the training samples re-measured at a lower SNR (learn.data.lower_snr)
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -77,7 +84,7 @@ def load_train_config(path, **overrides) -> TrainConfig:
         for key in ("epochs", "batch_size", "patience", "seed", "width", "hidden", "threads", "bottleneck"):
             values[key] = t.integer(key, getattr(d, key), minimum=0 if key in ("seed", "bottleneck") else 1)
         for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout",
-                    "weight_speed_adversary"):
+                    "weight_speed_adversary", "noise_augmentation"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
         for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm"):
@@ -98,6 +105,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: fractions = {list(cfg.fractions)}: must sum to 1")
     if not (cfg.absolute_levels or cfg.relative_levels or cfg.healthy_table):
         raise InputError(f"{path}: absolute_levels = false with relative_levels = false and no healthy_table: no input left")
+    if not 0 <= cfg.noise_augmentation <= 1:
+        raise InputError(f"{path}: noise_augmentation = {cfg.noise_augmentation}: must be in [0, 1]")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
     return cfg
@@ -182,6 +191,15 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     x_all = read_features(data, table.index, cfg.relative_levels, healthy, cfg.absolute_levels, hz_step)
     norm = Normalizer.fit(x_all[tr], table.rpm[tr])
     x, rpm = norm.apply(x_all, table.rpm)
+    del x_all
+    raw = None
+    if cfg.noise_augmentation > 0:
+        raw = read_spectra(data, table.index[tr])
+        with open_dataset(data) as f:
+            noise_rms = read(f, "params/noise_line_rms")[table.index[tr]]
+        snr_floor = float(np.min(table.snr_db[tr]))  # re-measured between the split's lowest SNR and its own
+        if not np.isfinite(snr_floor):
+            raise InputError(f"{data}: noise_augmentation > 0 needs noisy samples (its SNR is infinite)")
     cracked = table.cracked.astype(np.float32)
     depth = table.depth.astype(np.float32)
     web = np.maximum(table.web, 0)
@@ -197,11 +215,21 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     best, best_loss, best_epoch, history, stale = None, math.inf, -1, [], 0
     for epoch in range(cfg.epochs):
         model.train()
+        x_epoch = tensors[0]
+        if raw is not None:  # fresh noise on a share of the training records (seeded by epoch)
+            rng = np.random.default_rng([cfg.seed, 2, epoch])
+            pick = np.flatnonzero(rng.random(tr.size) < cfg.noise_augmentation)
+            snr = table.snr_db[tr[pick]]
+            noisy = lower_snr(raw[pick], noise_rms[pick], snr, rng.uniform(snr_floor, snr), rng)
+            xa, _ = norm.apply(model_inputs(noisy, cfg.relative_levels, healthy, table.rpm[tr[pick]],
+                                            cfg.absolute_levels, hz_step), table.rpm[tr[pick]])
+            x_epoch = tensors[0].clone()
+            x_epoch[torch.from_numpy(tr[pick])] = torch.from_numpy(xa)
         perm = torch.from_numpy(tr)[torch.randperm(tr.size, generator=gen)]
         total, seen = 0.0, 0
         for i in range(0, perm.numel(), cfg.batch_size):
             b = perm[i:i + cfg.batch_size]
-            xb, rb, cb, db, wb = (t[b] for t in tensors)
+            xb, rb, cb, db, wb = (t[b] for t in [x_epoch] + tensors[1:])
             loss, _ = _losses(model(xb, rb), cb, db, wb, cfg, rb)
             opt.zero_grad(set_to_none=True)
             loss.backward()

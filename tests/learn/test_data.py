@@ -1,6 +1,7 @@
 """Model inputs (learn/data.py): the fixed-Hz view of the half-order lines against closed forms."""
 
 import numpy as np
+import pytest
 
 from learn.data import hz_view, model_inputs
 
@@ -53,3 +54,26 @@ def test_hz_view_leaves_lines_above_a_band_nan_and_model_inputs_put_it_last():
     plain = model_inputs(spectra, True)
     assert x.shape == (4, 6, k) and np.array_equal(x[:, :4], plain)
     assert np.array_equal(x[:, 4:], hz_view(plain[:, 2:], rpm4, 5.0), equal_nan=True)
+
+
+def test_lower_snr_gives_the_rice_law_of_the_lower_snr_whatever_the_stored_phase():
+    """A line of amplitude A measured with circular complex noise of power r² (per component
+    σ₁² = r²/2) is Rice(A/σ₁, σ₁); lowered by Δ dB its law must be Rice(A/σ₂, σ₂) with σ₂² = σ₁²·10^(Δ/10)
+    — the law of a fresh measurement at the lower SNR (scipy.stats.rice, the closed form)."""
+    from scipy import stats
+
+    from learn.data import lower_snr
+
+    rng = np.random.default_rng(5)
+    n, amplitude, rms, snr, target = 40_000, 3.0, 1.2, 30.0, 24.0
+    s1 = rms / np.sqrt(2)
+    stored = np.abs(amplitude * np.exp(1j * rng.uniform(0, 2 * np.pi, n)) + s1 * (rng.standard_normal(n) + 1j * rng.standard_normal(n)))
+    lowered = lower_snr(stored.reshape(n, 1, 1), np.full((n, 1), rms), np.full(n, snr), np.full(n, target), rng)[:, 0, 0]
+    s2 = s1 * np.sqrt(10 ** ((snr - target) / 10))
+    assert stats.kstest(lowered, stats.rice(amplitude / s2, scale=s2).cdf).pvalue > 0.01
+    assert stats.kstest(stored, stats.rice(amplitude / s2, scale=s2).cdf).pvalue < 1e-6  # the test can tell the two
+    assert np.mean(lowered ** 2) == pytest.approx(amplitude ** 2 + 2 * s2 ** 2, rel=0.02)  # E|A + n|² = A² + E|n|²
+    # Not lowered (target = SNR) or a line outside the band (NaN): unchanged.
+    same = lower_snr(stored[:5].reshape(5, 1, 1), np.full((5, 1), rms), np.full(5, snr), np.full(5, snr), rng)
+    assert np.allclose(same[:, 0, 0], stored[:5], rtol=1e-6)
+    assert np.isnan(lower_snr(np.full((1, 1, 2), np.nan), np.ones((1, 1)), np.array([30.0]), np.array([20.0]), rng)).all()

@@ -14,6 +14,8 @@ from learn.metrics import METRIC_KEYS
 from learn.train import TrainConfig, conformal_margin, fit_temperature, load_model, predict, train
 from simulate.cli import main
 from simulate.errors import InputError
+from simulate.generate import generate
+from simulate.protocol import load_config
 
 from .conftest import TINY
 
@@ -213,6 +215,7 @@ def test_shipped_training_configs_load():
                                 ("train_speed_extrapolation", "train_speed_extrapolation_speed_adversary", {"weight_speed_adversary": 1.0})]:
         expected = dataclasses.replace(load_train_config(configs / f"{base}.toml"), threads=1, **change)
         assert load_train_config(configs / f"{study}.toml") == expected, study
+    assert load_train_config(configs / "train_noise_augmentation.toml") == dataclasses.replace(default, noise_augmentation=0.5)
 
 
 def test_bottleneck_shrinks_the_dense_input_and_older_configs_load_without_it():
@@ -417,3 +420,24 @@ def test_speed_adversary_trains_the_head_on_the_speed_and_the_trunk_to_confuse_i
     assert "val_speed_mse" in ckpt["history"][-1] and ckpt["history"][-1]["val_loss"] == pytest.approx(
         TINY.weight_presence * ckpt["history"][-1]["val_presence"] + TINY.weight_depth * ckpt["history"][-1]["val_depth"]
         + TINY.weight_location * ckpt["history"][-1]["val_location"], rel=1e-5)  # early stopping ignores the adversary
+
+
+def test_noise_augmentation_is_seeded_changes_training_and_needs_noisy_data(learnable, tmp_path):
+    """noise_augmentation re-measures a share of the training records at a lower SNR each epoch
+    (learn.data.lower_snr): the same seed gives the same weights, the augmented model differs from
+    the plain one, and a noise-free file is refused in one line."""
+    from .conftest import learnable_config
+
+    text = learnable_config(tmp_path, samples=40).read_text().replace("[noise]", "[noise]\nsnr_db = [25.0, 35.0]")
+    (tmp_path / "noisy.toml").write_text(text)
+    noisy = tmp_path / "noisy.h5"
+    generate(load_config(tmp_path / "noisy.toml"), noisy, workers=2, progress=False)
+    cfg = dataclasses.replace(TINY, epochs=3, noise_augmentation=0.5)
+    weights = []
+    for name, c in (("a", cfg), ("b", cfg), ("plain", dataclasses.replace(cfg, noise_augmentation=0.0))):
+        train(noisy, tmp_path / name, c, progress=False)
+        weights.append(torch.load(tmp_path / name / "model.pt", weights_only=True)["state_dict"])
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert not all(torch.equal(weights[0][k], weights[2][k]) for k in weights[0])
+    with pytest.raises(InputError, match="noise_augmentation > 0 needs noisy samples"):
+        train(learnable, tmp_path / "clean", cfg, progress=False)
