@@ -52,13 +52,32 @@ from simulate.protocol import band_lines, draw_sample, load_config, sample_case 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def protocol_box(config, rpm_measured: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the 29 parameters (model_updating_study.pack's order) the protocol can draw: the
+    speed within the tachometer's jitter (a fifth more), each cylinder's peak from a weak one's
+    share of the lowest peak to the highest peak plus its scatter, the angles and the tolerances'
+    ranges (±0.6%, 2.4–7.35 MPa, ±2°, ±20 / 30 / 30 / 2% for the union protocol)."""
+    j, angle = 1.2 * config.rpm_jitter, config.engine.peak_pressure_angle_deg
+    p_lo = config.peak_pressure_range_pa[0] / 1e6 * config.weak_factor_range[0]
+    p_hi = config.peak_pressure_range_pa[1] / 1e6 * (1 + config.pressure_scatter)
+    tol = (config.bearing_stiffness_tolerance, config.damping_tolerance, config.dashpot_tolerance,
+           config.section_tolerance)
+    lo = np.array([rpm_measured * (1 - j), *[p_lo] * 4, *[angle - config.angle_scatter_deg] * 4,
+                   *[1 - tol[0]] * 5, 1 - tol[1], 1 - tol[2], *[1 - tol[3]] * 12])
+    hi = np.array([rpm_measured * (1 + j), *[p_hi] * 4, *[angle + config.angle_scatter_deg] * 4,
+                   *[1 + tol[0]] * 5, 1 + tol[1], 1 + tol[2], *[1 + tol[3]] * 12])
+    return lo, hi
+
+
 def fit_at_depth(config_path: str, index: int, depth: float, iterations: int) -> dict:
     """d(â, θ) and d_min(â) of one draw, with the depth held at ``depth`` (= â)."""
     config = load_config(config_path)
     d = draw_sample(config, index)
     n = band_lines(config.half_orders, config.max_hz, d.rpm, config.min_half_orders)
     _, target, twin = sample_lines(config, sample_case(config, d), n)
-    sigma = np.sqrt(noise_variance_per_line(twin, 30.0 if not np.isfinite(d.snr_db) else d.snr_db))[:, None]
+    if not np.isfinite(d.snr_db):
+        raise SystemExit(f"{config_path}: draws no noise; the distances are in units of the noise")
+    sigma = np.sqrt(noise_variance_per_line(twin, d.snr_db))[:, None]
     trial = replace(d, depth_ratio=float(np.clip(depth, 0.02, depth_limit(CRACK_MODELS[config.crack_model])[0])))
 
     def lines(th):  # the record's band whatever the trial speed (the band follows the speed)
@@ -69,12 +88,7 @@ def fit_at_depth(config_path: str, index: int, depth: float, iterations: int) ->
     def residual(th):
         return ((lines(th) - target) / sigma).ravel()
 
-    # The protocol's box: the reported speed's ±0.5% jitter (a hair more), each cylinder's peak
-    # from a weak one's 60% of 4 MPa to 7 MPa + 5%, the angles ±2°, the tolerances' ranges.
-    lo = np.array([d.rpm_measured * 0.994, *[2.4] * 4, *[config.engine.peak_pressure_angle_deg - 2.0] * 4,
-                   *[0.8] * 5, 0.7, 0.7, *[0.98] * 12])
-    hi = np.array([d.rpm_measured * 1.006, *[7.35] * 4, *[config.engine.peak_pressure_angle_deg + 2.0] * 4,
-                   *[1.2] * 5, 1.3, 1.3, *[1.02] * 12])
+    lo, hi = protocol_box(config, d.rpm_measured)
     th0 = np.clip(pack(d), lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     r0 = residual(th0)
     fit = least_squares(residual, th0, bounds=(lo, hi), x_scale=SCALE, diff_step=STEP / np.abs(th0),

@@ -178,11 +178,13 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None, ab
     return result
 
 
-def read_spectra(path, rows: np.ndarray) -> np.ndarray:
-    """The stored (noisy) amplitudes (n, channels, K) of the given file rows, in that order (the
-    whole array is read: a training file fits in memory, and h5py's point selection is slow)."""
+def read_spectra(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The stored (noisy) amplitudes (n, channels, K) of the given file rows, in that order, and
+    their RMS noise amplitude per channel (n, channels) (the whole array is read: a training file
+    fits in memory, and h5py's point selection is slow)."""
+    rows = np.asarray(rows)
     with open_dataset(path) as f:
-        return read(f, "spectra")[np.asarray(rows)]
+        return read(f, "spectra")[rows], read(f, "params/noise_line_rms")[rows]
 
 
 def lower_snr(spectra: np.ndarray, noise_rms: np.ndarray, snr_db: np.ndarray, target_db: np.ndarray,

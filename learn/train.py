@@ -34,7 +34,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from simulate.dataset import open_dataset, read
 from simulate.errors import InputError
 from simulate.healthy_table import load_table
 from simulate.tomlread import Table as TomlTable, read_toml
@@ -194,9 +193,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     del x_all
     raw = None
     if cfg.noise_augmentation > 0:
-        raw = read_spectra(data, table.index[tr])
-        with open_dataset(data) as f:
-            noise_rms = read(f, "params/noise_line_rms")[table.index[tr]]
+        raw, noise_rms = read_spectra(data, table.index[tr])
         snr_floor = float(np.min(table.snr_db[tr]))  # re-measured between the split's lowest SNR and its own
         if not np.isfinite(snr_floor):
             raise InputError(f"{data}: noise_augmentation > 0 needs noisy samples (its SNR is infinite)")
