@@ -190,12 +190,18 @@ def read_spectra(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def lower_snr(spectra: np.ndarray, noise_rms: np.ndarray, snr_db: np.ndarray, target_db: np.ndarray,
               rng: np.random.Generator) -> np.ndarray:
     """The amplitudes (n, c, K) as measured at the lower SNR ``target_db`` (n,): circular complex
-    noise of the missing power added to each line (simulate.generate.add_noise's law: E|n|² =
-    noise_rms² per line at ``snr_db``). Exact in law, not an approximation: a stored amplitude |A + n₁|
-    is a phasor of unknown phase, and since n₂ is circular, ||A + n₁| e^{iψ} + n₂| has the law of
-    |A + n₁ + n₂| whatever ψ — the stored record at the lower SNR, with fresh noise."""
+    noise of the missing power added to each line (:func:`raise_line_noise`; simulate.generate.add_noise's
+    law: E|n|² = noise_rms² per line at ``snr_db``)."""
     gain = np.maximum(10.0 ** ((np.asarray(snr_db) - np.asarray(target_db)) / 10.0) - 1.0, 0.0)  # extra/old power
-    sigma = np.sqrt(0.5 * gain[:, None] * np.asarray(noise_rms, np.float64) ** 2)[:, :, None]  # per component
+    return raise_line_noise(spectra, np.sqrt(gain[:, None]) * np.asarray(noise_rms, np.float64), rng)
+
+
+def raise_line_noise(spectra: np.ndarray, extra_rms: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The amplitudes (n, c, K) with circular complex noise of RMS amplitude ``extra_rms`` (n, c)
+    more on every line (E|n₂|² = extra_rms²). Exact in law, not an approximation: a stored amplitude
+    |A + n₁| is a phasor of unknown phase, and since n₂ is circular, ||A + n₁| e^{iψ} + n₂| has the
+    law of |A + n₁ + n₂| whatever ψ — the record measured with the two noises' power, fresh noise."""
+    sigma = np.sqrt(0.5 * np.asarray(extra_rms, np.float64) ** 2)[:, :, None]  # per component
     z = rng.standard_normal((2,) + spectra.shape)
     return np.abs(spectra + sigma * (z[0] + 1j * z[1])).astype(np.float32)
 

@@ -77,3 +77,25 @@ def test_lower_snr_gives_the_rice_law_of_the_lower_snr_whatever_the_stored_phase
     same = lower_snr(stored[:5].reshape(5, 1, 1), np.full((5, 1), rms), np.full(5, snr), np.full(5, snr), rng)
     assert np.allclose(same[:, 0, 0], stored[:5], rtol=1e-6)
     assert np.isnan(lower_snr(np.full((1, 1, 2), np.nan), np.ones((1, 1)), np.array([30.0]), np.array([20.0]), rng)).all()
+
+
+def test_raise_line_noise_gives_each_channel_the_rice_law_of_its_total_noise():
+    """Per channel, extra circular noise of RMS e on a line stored with noise RMS r must give the
+    law of one measurement with noise RMS √(r² + e²): Rice(A/σ, σ), σ² = (r² + e²)/2 (scipy's closed
+    form) — the matched-noise copy of benchmarks/matched_noise.py relies on it, channel by channel."""
+    from scipy import stats
+
+    from learn.data import raise_line_noise
+
+    rng = np.random.default_rng(6)
+    n, amplitude = 40_000, 2.0
+    rms = np.array([0.5, 1.0])  # stored noise, two channels
+    extra = np.array([1.5, 0.0])  # channel 1 keeps its noise
+    s1 = rms / np.sqrt(2)
+    phase = rng.uniform(0, 2 * np.pi, (n, 2))
+    stored = np.abs(amplitude * np.exp(1j * phase) + s1 * (rng.standard_normal((n, 2)) + 1j * rng.standard_normal((n, 2))))
+    raised = raise_line_noise(stored[:, :, None], np.broadcast_to(extra, (n, 2)), rng)[:, :, 0]
+    for c in range(2):
+        s = np.sqrt((rms[c] ** 2 + extra[c] ** 2) / 2)
+        assert stats.kstest(raised[:, c], stats.rice(amplitude / s, scale=s).cdf).pvalue > 0.01
+    assert np.allclose(raised[:, 1], stored[:, 1], rtol=1e-6)  # no extra noise: the record as stored

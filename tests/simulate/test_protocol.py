@@ -24,7 +24,8 @@ def write(tmp_path, text):
                                   "realistic_snr20", "realistic_snr30", "realistic_snr40", "realistic_hz",
                                   "realistic_hz_snr30", "realistic_union", "realistic_union_snr30",
                                   "realistic_union_no_nuisance", "realistic_union_no_nuisance_snr30",
-                                  "realistic_union_intact", "realistic_union_intact_snr30"])
+                                  "realistic_union_intact", "realistic_union_intact_snr30",
+                                  "realistic_wide", "realistic_wide_snr30"])
 def test_shipped_configs_load(name):
     c = load_config(CONFIGS / f"{name}.toml")
     assert c.samples >= 1 and c.webs
@@ -63,6 +64,19 @@ def test_shipped_configs_load(name):
         assert c.closed_element == "intact" and union.closed_element == "paper"
         differ = {f.name for f in dataclasses.fields(c) if getattr(c, f.name) != getattr(union, f.name)}
         assert differ == {"closed_element", "samples", "text", "source"}, differ
+    elif name.startswith("realistic_wide"):
+        # The 6 kHz band: realistic_union_intact's draws (same seed), only the band differs — 600
+        # lines (3 kHz) at 600 rpm, 6 kHz from 1,200 rpm, 240 half-orders at 3,000 rpm.
+        import dataclasses
+
+        from simulate.protocol import band_lines
+
+        intact = load_config(CONFIGS / ("realistic_union_intact_snr30.toml" if name.endswith("snr30")
+                                        else "realistic_union_intact.toml"))
+        differ = {f.name for f in dataclasses.fields(c) if getattr(c, f.name) != getattr(intact, f.name)}
+        assert differ == {"max_hz", "samples", "text", "source"}, differ
+        lines = [band_lines(c.half_orders, c.max_hz, rpm, c.min_half_orders) for rpm in (600.0, 1200.0, 1500.0, 3000.0)]
+        assert c.max_hz == 6000.0 and lines == [600, 600, 480, 240]
     elif name == "realistic_hz_snr30":
         assert c.snr_db_range == (30.0, 30.0) and c.seed != load_config(CONFIGS / "realistic_hz.toml").seed
     elif name.startswith("realistic_snr"):
