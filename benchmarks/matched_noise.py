@@ -24,6 +24,7 @@ import numpy as np
 
 from learn.data import raise_line_noise
 from simulate.dataset import open_dataset
+from simulate.errors import InputError
 
 
 def main():
@@ -33,6 +34,13 @@ def main():
     p.add_argument("--out", required=True)
     p.add_argument("--seed", type=int, default=0, help="seed of the added noise")
     args = p.parse_args()
+    try:
+        rematch(args)
+    except InputError as exc:  # a foreign, incomplete or corrupted file: one line, no traceback
+        raise SystemExit(f"error: {exc}") from None
+
+
+def rematch(args):
     with open_dataset(args.src) as s, open_dataset(args.ref) as r:
         if not np.array_equal(s["axes/sample"][...], r["axes/sample"][...]):
             raise SystemExit(f"{args.ref}: its samples are not {args.src}'s draws, in the same order")
@@ -42,6 +50,18 @@ def main():
     out = Path(args.out)
     tmp = out.with_name(out.name + ".part")  # never a complete-looking partial file
     shutil.copyfile(args.src, tmp)
+    try:
+        renoise(tmp, ok, rms_src, rms_ref, args)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    tmp.replace(out)
+    print(f"{out}: {int(ok.sum())} samples re-measured with {Path(args.ref).name}'s noise per line; noise RMS "
+          f"raised by a median {np.median(np.maximum(rms_ref[ok] / rms_src[ok], 1.0), axis=0).round(3)}× per channel; "
+          f"{100 * noisier.mean(axis=0).round(3)}% of samples per channel keep their own larger noise", file=sys.stderr)
+
+
+def renoise(tmp, ok, rms_src, rms_ref, args):
     rng = np.random.default_rng(args.seed)
     with h5py.File(tmp, "r+") as f:
         data = f["spectra"]
@@ -55,10 +75,6 @@ def main():
         rms = np.where(ok[:, None], np.maximum(rms_ref, rms_src), rms_src)
         f["params/noise_line_rms"][...] = rms
         f.attrs["matched_noise"] = f"{Path(args.src).name} with the noise per line of {Path(args.ref).name} (seed {args.seed})"
-    tmp.replace(out)
-    print(f"{out}: {int(ok.sum())} samples re-measured with {Path(args.ref).name}'s noise per line; noise RMS "
-          f"raised by a median {np.median(np.maximum(rms_ref[ok] / rms_src[ok], 1.0), axis=0).round(3)}× per channel; "
-          f"{100 * noisier.mean(axis=0).round(3)}% of samples per channel keep their own larger noise", file=sys.stderr)
 
 
 if __name__ == "__main__":
