@@ -24,7 +24,6 @@ Per speed bin it prints the median d′ and the mean bound POD Φ(d′ − z) at
 import argparse
 import math
 import sys
-from dataclasses import replace
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -92,7 +91,7 @@ def main():
     args = p.parse_args()
     narrow, wide = load_config(args.config), load_config(args.wide)
     if (narrow.seed, narrow.webs, narrow.depth_range, narrow.rpm_range) != (wide.seed, wide.webs, wide.depth_range, wide.rpm_range):
-        raise SystemExit(f"--config and --wide draw different samples (seed, webs, depth or speed range differ)")
+        raise SystemExit("--config and --wide draw different samples (seed, webs, depth or speed range differ)")
     picked = [i for i in range(args.draws) if (d := draw_sample(narrow, i)).cracked
               and args.min_depth <= d.depth_ratio < args.max_depth]
     print(f"{Path(args.config).name} against {Path(args.wide).name}: {len(picked)} cracked draws with "
