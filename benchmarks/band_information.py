@@ -24,6 +24,7 @@ Per speed bin it prints the median d′ and the mean bound POD Φ(d′ − z) at
 import argparse
 import math
 import sys
+from dataclasses import fields
 from multiprocessing import Pool
 from pathlib import Path
 
@@ -38,6 +39,7 @@ from simulate.protocol import band_lines, draw_sample, load_config, sample_case 
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEED_BINS = (600.0, 1200.0, 1800.0, 2400.0, 3000.0)
+BAND_FIELDS = {"half_orders", "max_hz", "min_half_orders", "samples", "text", "source"}
 COLUMNS = ("narrow band", "wide, same noise/line", "wide, own SNR")
 
 
@@ -90,8 +92,9 @@ def main():
     p.add_argument("--workers", type=int, default=2)
     args = p.parse_args()
     narrow, wide = load_config(args.config), load_config(args.wide)
-    if (narrow.seed, narrow.webs, narrow.depth_range, narrow.rpm_range) != (wide.seed, wide.webs, wide.depth_range, wide.rpm_range):
-        raise SystemExit("--config and --wide draw different samples (seed, webs, depth or speed range differ)")
+    differ = [f.name for f in fields(narrow) if f.name not in BAND_FIELDS and getattr(narrow, f.name) != getattr(wide, f.name)]
+    if differ:  # anything but the band changes the draws or the engines: sample i would not be the same
+        raise SystemExit(f"--config and --wide differ in more than the band: {', '.join(differ)}")
     picked = [i for i in range(args.draws) if (d := draw_sample(narrow, i)).cracked
               and args.min_depth <= d.depth_ratio < args.max_depth]
     print(f"{Path(args.config).name} against {Path(args.wide).name}: {len(picked)} cracked draws with "
