@@ -226,7 +226,8 @@ def _frame_transform(origin, e1, e2, e3) -> list[float]:
 
 def _crankshaft_with_slot(beam_mesh, site, depth_ratio: float, mesh: SolidMesh,
                           mouth_offset_m: float = 0.0, angle_deg: float = 45.0):
-    """Mesh a solid crankshaft built from the beam model's own elements, with a slot in one web.
+    """Mesh a solid crankshaft built from the beam model's own elements, with a slot in one web
+    (none where ``site`` is None or ``depth_ratio`` is 0).
 
     Shafts and pins are cylinders (or boxes, for rectangular sections) between their end nodes;
     each web element is a box along its radial line, width along e2, thickness along e3. A web
@@ -263,7 +264,7 @@ def _crankshaft_with_slot(beam_mesh, site, depth_ratio: float, mesh: SolidMesh,
                                  el.length_m + back + ahead, sec.width_m, sec.thickness_m)
                 occ.affineTransform([(3, box)], _frame_transform(a, e1, e2, e3))
                 parts.append(box)
-                if el is site.element:
+                if site is not None and el is site.element:
                     web_box = occ.copy([(3, box)])[0][1]
             elif sec.shape == "circle":
                 parts.append(occ.addCylinder(*a, *(b - a), sec.diameter_m / 2))
@@ -273,6 +274,11 @@ def _crankshaft_with_slot(beam_mesh, site, depth_ratio: float, mesh: SolidMesh,
                 occ.affineTransform([(3, box)], _frame_transform(a, e1, e2, e3))
                 parts.append(box)
         body, _ = occ.fuse([(3, parts[0])], [(3, p) for p in parts[1:]])
+        if site is None or depth_ratio == 0.0:  # the intact solid
+            if web_box is not None:
+                occ.remove([(3, web_box)], recursive=True)
+            occ.synchronize()
+            return _mesh_volumes([v for _, v in body], [], None, mesh)
         w, h = site.width_m, site.thickness_m
         phi = math.radians(angle_deg)
         alpha = depth_ratio * h
@@ -284,39 +290,53 @@ def _crankshaft_with_slot(beam_mesh, site, depth_ratio: float, mesh: SolidMesh,
         across = math.cos(phi) * e1 + sl * sf * math.sin(phi) * e3
         if np.linalg.det(np.column_stack([across, e2, depth_dir])) < 0:
             across = -across
-        slot_vols, tip = [], None
-        if alpha > 0:
-            t = mesh.slot_width_m
-            slot = occ.addBox(-t / 2, -w / 2, -t, t, w, alpha + t)
-            occ.affineTransform([(3, slot)], _frame_transform(mouth, across, e2, depth_dir))
-            inside, _ = occ.intersect([(3, slot)], [(3, web_box)])
-            pieces, mapping = occ.fragment(body, inside)
-            occ.synchronize()
-            slot_vols = sorted({v for _, v in mapping[1]})
-            body_vols = [v for _, v in pieces if v not in slot_vols]
-            tip = (mouth + alpha * depth_dir, e2)
-        else:
-            if web_box is not None:
-                occ.remove([(3, web_box)], recursive=True)
-            occ.synchronize()
-            body_vols = [v for _, v in body]
-        return _mesh_volumes(body_vols, slot_vols, tip, mesh)
+        t = mesh.slot_width_m
+        slot = occ.addBox(-t / 2, -w / 2, -t, t, w, alpha + t)
+        occ.affineTransform([(3, slot)], _frame_transform(mouth, across, e2, depth_dir))
+        inside, _ = occ.intersect([(3, slot)], [(3, web_box)])
+        pieces, mapping = occ.fragment(body, inside)
+        occ.synchronize()
+        slot_vols = sorted({v for _, v in mapping[1]})
+        body_vols = [v for _, v in pieces if v not in slot_vols]
+        return _mesh_volumes(body_vols, slot_vols, (mouth + alpha * depth_dir, e2), mesh)
     finally:
         gmsh.finalize()
 
 
-def _write_ccx(path: Path, coords, tets, material: Material, n_modes: int, end_nodes) -> None:
+def _write_ccx(path: Path, coords, tets, material: Material, n_modes: int, end_nodes, masses=()) -> None:
+    """CalculiX input: C3D10 mesh, ``end_nodes`` printed; ``masses`` = [(tie_nodes, [(xyz, kg), …]), …]
+    adds point masses (MASS elements) held with the mesh nodes ``tie_nodes`` in one *RIGID BODY."""
     used = np.unique(tets)
     with open(path, "w") as f:
         f.write("*HEADING\ncrankcrack solid check\n*NODE\n")
         for i in used:
             x, y, z = coords[i]
             f.write(f"{i + 1},{x:.12g},{y:.12g},{z:.12g}\n")
+        next_node = int(coords.shape[0]) + 1
+        mass_nodes = []
+        for _, points in masses:
+            ids = []
+            for xyz, _kg in points:
+                f.write(f"{next_node},{xyz[0]:.12g},{xyz[1]:.12g},{xyz[2]:.12g}\n")
+                ids.append(next_node)
+                next_node += 1
+            mass_nodes.append(ids)
         f.write("*ELEMENT, TYPE=C3D10, ELSET=SOLID\n")
         for k, t in enumerate(tets, start=1):
             f.write(f"{k}," + ",".join(str(n + 1) for n in t) + "\n")
+        element = len(tets) + 1
+        for b, ((ties, points), ids) in enumerate(zip(masses, mass_nodes)):
+            for p, ((_, kg), node) in enumerate(zip(points, ids)):
+                f.write(f"*ELEMENT, TYPE=MASS, ELSET=PM{b}_{p}\n{element},{node}\n*MASS, ELSET=PM{b}_{p}\n{kg:.12g}\n")
+                element += 1
+            members = sorted({int(n) + 1 for n in ties}) + ids
+            f.write(f"*NSET, NSET=RB{b}\n")
+            for i in range(0, len(members), 12):
+                f.write(",".join(str(n) for n in members[i:i + 12]) + "\n")
+            f.write(f"*RIGID BODY, NSET=RB{b}, REF NODE={ids[0]}\n")
         f.write("*NSET, NSET=ENDS\n")
-        ends = [n for n in end_nodes if n in set(used)]
+        kept = set(used.tolist())
+        ends = [n for n in end_nodes if n in kept]
         for i in range(0, len(ends), 12):
             f.write(",".join(str(n + 1) for n in ends[i:i + 12]) + "\n")
         f.write(f"*MATERIAL, NAME=STEEL\n*ELASTIC\n{material.youngs_modulus_pa:.8g},{material.poisson_ratio}\n"
@@ -416,6 +436,21 @@ def _save_cached(cache: Path, key: dict, result) -> None:
     os.replace(tmp, cache)
 
 
+def _run_ccx_modes(workdir: Path, run: str, coords, tets, material: Material, n_modes: int, print_nodes,
+                   threads, masses=()) -> tuple[np.ndarray, list[dict[int, np.ndarray]]]:
+    """One CalculiX free–free *FREQUENCY step (n_modes + the 6 rigid ones): frequencies (Hz) and,
+    per mode, the displacements of ``print_nodes`` (0-based node → (3,)); ``masses`` as
+    :func:`_write_ccx` takes them."""
+    _write_ccx(workdir / f"{run}.inp", coords, tets, material, n_modes, print_nodes, masses)
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads or os.cpu_count() or 1))
+    proc = subprocess.run(["ccx", "-i", run], cwd=workdir, capture_output=True, text=True, env=env)
+    dat = workdir / f"{run}.dat"
+    if proc.returncode != 0 or not dat.exists() or "E I G E N" not in dat.read_text():
+        tail = (proc.stdout + proc.stderr).strip().splitlines()[-3:]
+        raise RuntimeError(f"CalculiX failed on {run}: {' | '.join(tail)}")
+    return _parse_dat(dat, n_modes + 6)
+
+
 def _solve_cracked_and_intact(workdir: Path, stem: str, mesh: SolidMesh, coords, tets, in_body,
                               material: Material, n_modes: int, length_m: float, threads) -> list[SolidModes]:
     """CalculiX free–free modes with the slot removed and kept (same mesh); kinds from the ends
@@ -426,14 +461,7 @@ def _solve_cracked_and_intact(workdir: Path, stem: str, mesh: SolidMesh, coords,
         [("intact", in_body)]
     for name, mask in variants:
         run = f"{stem}_{name}_{mesh.tag()}"
-        _write_ccx(workdir / f"{run}.inp", coords, tets[mask], material, n_modes, ends)
-        env = dict(os.environ, OMP_NUM_THREADS=str(threads or os.cpu_count() or 1))
-        proc = subprocess.run(["ccx", "-i", run], cwd=workdir, capture_output=True, text=True, env=env)
-        dat = workdir / f"{run}.dat"
-        if proc.returncode != 0 or not dat.exists() or "E I G E N" not in dat.read_text():
-            tail = (proc.stdout + proc.stderr).strip().splitlines()[-3:]
-            raise RuntimeError(f"CalculiX failed on {run}: {' | '.join(tail)}")
-        freqs, disp = _parse_dat(dat, n_modes + 6)
+        freqs, disp = _run_ccx_modes(workdir, run, coords, tets[mask], material, n_modes, ends, threads)
         elastic = [i for i, f in enumerate(freqs) if f > 1.0]
         kinds = [classify_end_motion(coords, disp[i], length_m) for i in elastic]
         out.append(SolidModes(freqs[elastic], kinds, int(np.unique(tets[mask]).size)))
@@ -471,3 +499,212 @@ def solid_crankshaft_modes(beam_mesh, site, depth_ratio: float, mesh: SolidMesh 
     result = (out[0], out[-1])
     _save_cached(cache, key, result)
     return result
+
+
+# ----------------------------------------------------------------------------- mode shapes on the beam's nodes
+
+
+@dataclass(frozen=True, eq=False)
+class SolidSectionModes:
+    """Free–free elastic modes of a solid, each read as the rigid motion of the material around
+    each of a beam model's nodes — the beam's own six dofs, so the two can be paired by MAC."""
+
+    frequencies_hz: np.ndarray  # (n,) ascending, rigid modes dropped
+    motions: np.ndarray  # (n, n_points, 6): u_x, u_y, u_z (m), θ_x, θ_y, θ_z (rad), global axes
+    misfit: np.ndarray  # (n, n_points): |residual| / |u| of that rigid fit (0: the material moves rigidly there)
+    n_nodes: int
+
+
+def rigid_motion_fit(points: np.ndarray, displacements: np.ndarray, centre: np.ndarray
+                     ) -> tuple[np.ndarray, float]:
+    """Least-squares rigid motion u_i ≈ t + θ × (x_i − c) of points (k, 3) moving by (k, 3).
+
+    Returns ([t, θ] (6,), |residual| / |u|). Exact for a rigid field (a test); needs at least
+    three points off one line."""
+    r = np.asarray(points, float) - np.asarray(centre, float)
+    u = np.asarray(displacements, float).reshape(-1)
+    a = np.zeros((3 * r.shape[0], 6))
+    a[:, :3] = np.tile(np.eye(3), (r.shape[0], 1))
+    # θ × r = −[r]× θ, [r]× the cross-product matrix of r
+    skew = np.zeros((r.shape[0], 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+    skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
+    a[:, 3:] = -skew.reshape(-1, 3)
+    coef, *_ = np.linalg.lstsq(a, u, rcond=None)
+    norm = float(np.linalg.norm(u))
+    return coef, (float(np.linalg.norm(a @ coef - u)) / norm if norm > 0 else 0.0)
+
+
+@dataclass(frozen=True)
+class PointMass:
+    """A rigid lumped mass at a point: mass and principal moments of inertia about global axes
+    through the point (the beam model's lumped masses, ``crankshaft.LumpedMass``, in SI)."""
+
+    position_m: tuple[float, float, float]
+    mass_kg: float
+    inertia_kg_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def point_mass_cloud(mass: PointMass) -> list[tuple[np.ndarray, float]]:
+    """Point masses (position, kg) with the same mass, centre and inertia tensor as ``mass``.
+
+    For a solver whose point masses carry no rotary inertia: a pair m_k at ±r along each axis k
+    gives I_xx = 2r²(m_y + m_z) and so on, and Σ I = 2r²M fixes r; then
+    m_k = M (Σ I − 2 I_k) / (2 Σ I) ≥ 0 wherever the inertias obey I_k ≤ Σ I / 2 (every real
+    body's). Without inertia, one point."""
+    p = np.asarray(mass.position_m, float)
+    inertia = np.asarray(mass.inertia_kg_m2, float)
+    total = float(inertia.sum())
+    if total == 0.0:
+        return [(p, mass.mass_kg)]
+    if not mass.mass_kg > 0.0 or np.any(inertia < 0.0) or np.any(2 * inertia > total * (1 + 1e-12)):
+        raise InputError(f"point mass {mass.mass_kg:g} kg, inertia {inertia.tolist()}: no rigid body has "
+                         "these (each moment must be ≥ 0 and at most the sum of the other two)")
+    r = math.sqrt(total / (2 * mass.mass_kg))
+    out = []
+    for k in range(3):
+        m_k = max(mass.mass_kg * (total - 2 * inertia[k]) / (2 * total), 0.0)
+        if m_k > 0.0:
+            out += [(p + r * np.eye(3)[k], m_k), (p - r * np.eye(3)[k], m_k)]
+    return out
+
+
+def solid_section_modes(coords: np.ndarray, tets: np.ndarray, material: Material, points: np.ndarray,
+                        n_modes: int, workdir: Path, run: str, threads: int | None = None,
+                        neighbours: int = 30, masses=()) -> SolidSectionModes:
+    """CalculiX free–free modes of a C3D10 mesh, each fitted by a rigid motion around every point
+    of ``points`` (m, 3) from the ``neighbours`` mesh nodes nearest to it. ``masses`` =
+    [(PointMass, tie_nodes), …]: each held rigidly with those mesh nodes (0-based)."""
+    from scipy.spatial import cKDTree
+
+    used = np.unique(tets)
+    tree = cKDTree(coords[used])
+    _, near = tree.query(np.asarray(points, float), k=neighbours)
+    near = used[near]  # (m, neighbours) 0-based mesh nodes
+    clouds = [(np.asarray(ties), point_mass_cloud(pm)) for pm, ties in masses]
+    freqs, disp = _run_ccx_modes(Path(workdir), run, coords, tets, material, n_modes,
+                                 sorted(set(near.ravel().tolist())), threads, clouds)
+    elastic = [i for i, f in enumerate(freqs) if f > 1.0]
+    motions = np.zeros((len(elastic), len(points), 6))
+    misfit = np.zeros((len(elastic), len(points)))
+    for j, i in enumerate(elastic):
+        for p, nodes in enumerate(near):
+            u = np.array([disp[i][n] for n in nodes])
+            motions[j, p], misfit[j, p] = rigid_motion_fit(coords[nodes], u, points[p])
+    return SolidSectionModes(freqs[elastic], motions, misfit, int(used.size))
+
+
+def crankshaft_point_masses(beam_mesh) -> list[PointMass]:
+    """The beam model's lumped masses (pulley, flywheel) and piston–rod masses at the pin ends
+    (translations only, simulate.assembly), as point masses at their nodes."""
+    crank, xyz = beam_mesh.crankshaft, beam_mesh.coordinates_m
+    out = [PointMass(tuple(xyz[beam_mesh.node(lump.member, lump.position) - 1]), lump.mass_kg,
+                     tuple(lump.inertia_kg_m2)) for lump in crank.lumped_masses]
+    for member in crank.members:
+        mass = getattr(member, "pin_end_mass_kg", 0.0)
+        if mass > 0.0:
+            out += [PointMass(tuple(xyz[beam_mesh.node(member.label, pos) - 1]), mass)
+                    for pos in ("pin_start", "pin_end")]
+    return out
+
+
+def _mass_ties(coords, used, mass: PointMass, neighbours: int, face_radius_m: float) -> np.ndarray:
+    """Mesh nodes a point mass is held by: the whole end face within ``face_radius_m`` where the
+    mass sits on an end plane of the shaft (a flange: a flywheel or pulley drives the whole face,
+    and a small patch would add a local torsion compliance no beam node has), else the
+    ``neighbours`` nodes nearest to it (translation only: a piston–rod mass on the pin axis)."""
+    p = np.asarray(mass.position_m)
+    pts = coords[used]
+    for end in (pts[:, 0].min(), pts[:, 0].max()):
+        if abs(p[0] - end) < 1e-9:
+            on_face = (np.abs(pts[:, 0] - end) < 1e-9) & (np.linalg.norm(pts[:, 1:] - p[1:], axis=1)
+                                                         <= face_radius_m + 1e-9)
+            return used[on_face]
+    order = np.argsort(np.linalg.norm(pts - p, axis=1))[:neighbours]
+    return used[order]
+
+
+def solid_crankshaft_section_modes(beam_mesh, mesh: SolidMesh = SolidMesh(edge_ratio=4.0), n_modes: int = 40,
+                                   workdir: str | Path = "validate-modes", threads: int | None = None,
+                                   neighbours: int = 30, with_masses: bool = False) -> SolidSectionModes:
+    """Free–free modes of the intact solid that :func:`_crankshaft_with_slot` builds from
+    ``beam_mesh``, read on the beam's nodes (:func:`solid_section_modes`); ``with_masses`` adds
+    the beam model's lumped and piston–rod masses (:func:`crankshaft_point_masses`), each held
+    rigidly by the solid around its node. Cached in ``workdir`` under a key of every input."""
+    require_tools()
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    crank, xyz = beam_mesh.crankshaft, beam_mesh.coordinates_m
+    material = crank.material
+    masses = crankshaft_point_masses(beam_mesh) if with_masses else []
+    key = dict(crankshaft=crank.name, nodes=np.round(xyz, 9).tolist(),
+               material=[material.youngs_modulus_pa, material.poisson_ratio, material.density_kg_m3],
+               mesh=mesh.key(), n_modes=n_modes, neighbours=neighbours)
+    stem = "".join(c if c.isalnum() else "_" for c in crank.name)
+    if masses:  # the bare solves keep the key and name they had before masses existed
+        key["masses"] = [[list(m.position_m), m.mass_kg, list(m.inertia_kg_m2)] for m in masses]
+        stem += "_masses"
+
+    def solve():
+        coords, tets, _ = _crankshaft_with_slot(beam_mesh, None, 0.0, mesh)
+        used = np.unique(tets)
+        end_radius = max((crank.section(el.section).diameter_m / 2 for el in beam_mesh.elements
+                          if crank.section(el.section).shape == "circle"), default=0.0)
+        ties = [(m, _mass_ties(coords, used, m, neighbours, end_radius)) for m in masses]
+        return (solid_section_modes(coords, tets, material, xyz, n_modes, workdir, f"modes_{stem}_{mesh.tag()}",
+                                    threads, neighbours, ties),)
+
+    return _cached_section_modes(workdir / f"modes_{stem}_{n_modes}_{mesh.tag()}.json", key, solve)[0]
+
+
+def _cached_section_modes(cache: Path, key: dict, solve) -> tuple[SolidSectionModes, ...]:
+    """``solve()``'s modes, or those saved in ``cache`` under exactly ``key`` (a solve costs minutes)."""
+    def read():
+        saved = json.loads(cache.read_text())
+        if saved.get("key") != key:
+            return None
+        modes = saved["modes"] if "modes" in saved else [saved]  # a single solve is saved flat
+        return tuple(SolidSectionModes(np.array(m["frequencies_hz"]), np.array(m["motions"]),
+                                       np.array(m["misfit"]), m["n_nodes"]) for m in modes)
+
+    if cache.exists() and (cached := read()) is not None:
+        return cached
+    # 7 significant digits: far below the solid's own error, and a third of the file
+    short = np.vectorize(lambda v: float(f"{v:.7g}"), otypes=[float])
+    rows = [{"frequencies_hz": short(m.frequencies_hz).tolist(), "motions": short(m.motions).tolist(),
+             "misfit": short(m.misfit).tolist(), "n_nodes": m.n_nodes} for m in solve()]
+    tmp = cache.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"key": key, **rows[0]} if len(rows) == 1 else {"key": key, "modes": rows}))
+    os.replace(tmp, cache)
+    return read()  # what a rerun will read, so the first run and the cached ones agree to the bit
+
+
+def solid_crankshaft_cracked_section_modes(beam_mesh, site, depth_ratio: float,
+                                           mesh: SolidMesh = SolidMesh(edge_ratio=4.0), n_modes: int = 30,
+                                           mouth_offset_m: float = 0.0, workdir: str | Path = "validate-modes",
+                                           threads: int | None = None, neighbours: int = 30
+                                           ) -> tuple[SolidSectionModes, SolidSectionModes]:
+    """(cracked, uncracked-on-the-same-mesh) free–free modes of the bare solid crankshaft with a
+    slot in ``site``'s web (:func:`_crankshaft_with_slot`), read on the beam's nodes; the two
+    share every node, so the frequency drops carry no mesh error. Cached like the others."""
+    require_tools()
+    if not 0.0 < depth_ratio <= 0.6:
+        raise InputError(f"depth {depth_ratio:g}: must be in (0, 0.6] for the solid check")
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    crank, xyz = beam_mesh.crankshaft, beam_mesh.coordinates_m
+    material = crank.material
+    key = dict(crankshaft=crank.name, element=site.element.number, cracked_end=site.cracked_end,
+               mouth_sign=site.mouth_sign, lean_sign=site.lean_sign, mouth_offset_m=mouth_offset_m,
+               depth_ratio=depth_ratio, nodes=np.round(xyz, 9).tolist(),
+               material=[material.youngs_modulus_pa, material.poisson_ratio, material.density_kg_m3],
+               mesh=mesh.key(), n_modes=n_modes, neighbours=neighbours)
+    stem = "".join(c if c.isalnum() else "_" for c in crank.name) + f"_e{site.element.number}_a{depth_ratio:.3f}"
+
+    def solve():
+        coords, tets, in_body = _crankshaft_with_slot(beam_mesh, site, depth_ratio, mesh, mouth_offset_m)
+        return tuple(solid_section_modes(coords, tets[mask], material, xyz, n_modes, workdir,
+                                         f"modes_{stem}_{name}_{mesh.tag()}", threads, neighbours)
+                     for name, mask in (("cracked", in_body), ("intact", np.ones_like(in_body))))
+
+    return _cached_section_modes(workdir / f"modes_{stem}_{n_modes}_{mesh.tag()}.json", key, solve)

@@ -140,3 +140,72 @@ def single_cylinder_crack_site(mesh, depth_ratio: float, options: CrackModelOpti
     site = locate_crack(mesh, Crack(element, depth_ratio, options))
     return dataclasses.replace(site, cracked_node=site.element.nodes[0], cracked_end="i",
                                mouth_sign=-site.mouth_sign, lean_sign=1)
+
+
+# ----------------------------------------------------------------------------- modes by shape (MAC)
+
+
+def bare_crankshaft(crank):
+    """The crankshaft alone: no lumped masses (pulley, flywheel) and no piston–rod masses at the
+    pins — what a solid of its members is, so a modal comparison tests the members' idealisation."""
+    import dataclasses
+
+    members = tuple(dataclasses.replace(m, pin_end_mass_kg=0.0) if hasattr(m, "pin_end_mass_kg") else m
+                    for m in crank.members)
+    return dataclasses.replace(crank, lumped_masses=(), members=members)
+
+
+def crankshaft_free_mode_shapes(mesh, count: int, site=None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Free–free elastic frequencies (Hz), shapes (n, n_nodes, 6) and kinds (by kinetic energy, as
+    :func:`elastic_modes_and_kinds` names them) of the beam model, uncracked or (``site``) with
+    its crack held open; shape rows in node order 1..n_nodes, global u_x, u_y, u_z, θ_x, θ_y, θ_z
+    (the crack element's mid node, where its closed form drops it, is the mean of its ends)."""
+    from .assembly import assemble
+
+    model = assemble(mesh, "free", site=site)
+    stiffness = model.stiffness_open if model.stiffness_open is not None else model.stiffness
+    lam, vec = generalized_eigen(stiffness, model.mass, count + 6)
+    keep = np.flatnonzero(lam > (2 * math.pi) ** 2)
+    n_nodes = mesh.coordinates_m.shape[0]
+    shapes = np.zeros((keep.size, n_nodes, 6))
+    present = np.isin(np.arange(1, n_nodes + 1), model.dofs.nodes)
+    rows = model.dofs.indices(np.flatnonzero(present) + 1)
+    shapes[:, present] = vec[rows][:, keep].T.reshape(keep.size, int(present.sum()), 6)
+    if site is not None and not present.all():
+        a, mid, b = site.element.nodes
+        shapes[:, mid - 1] = 0.5 * (shapes[:, a - 1] + shapes[:, b - 1])
+    components, kinds = model.dofs.components(), []
+    for j in keep:
+        en = kinetic_energy_fractions(vec[:, j], model.mass @ vec[:, j], components)
+        groups = {"axial": en["axial"], "torsion": en["torsion"], "bending_xz": en["plane_O"],
+                  "bending_xy": en["plane_I"]}
+        kinds.append(max(groups, key=groups.get))
+    return np.sqrt(lam[keep]) / (2 * math.pi), shapes, kinds
+
+
+def modal_assurance(a: np.ndarray, b: np.ndarray, length_m: float) -> np.ndarray:
+    """MAC matrix |φ_aᵢ·φ_bⱼ|² / (|φ_aᵢ|²|φ_bⱼ|²) of shapes (n, points, 6) and (m, points, 6), the
+    rotations scaled by ``length_m`` so that both kinds of dof weigh alike: 1 for the same shape at
+    any scale and sign, 0 for orthogonal ones."""
+    scale = np.array([1.0, 1.0, 1.0, length_m, length_m, length_m])
+    fa = (np.asarray(a) * scale).reshape(len(a), -1)
+    fb = (np.asarray(b) * scale).reshape(len(b), -1)
+    cross = fa @ fb.T
+    return cross ** 2 / np.outer(np.sum(fa ** 2, axis=1), np.sum(fb ** 2, axis=1))
+
+
+def pair_modes_by_shape(beam_hz: np.ndarray, beam_shapes: np.ndarray, solid_hz: np.ndarray,
+                        solid_shapes: np.ndarray, length_m: float) -> tuple[list[dict], np.ndarray]:
+    """Each beam mode's solid partner: the solid mode of largest MAC (``modal_assurance``).
+
+    Returns rows {beam, solid (0-based), beam_hz, solid_hz, error_pct, mac, second_mac (the next
+    largest MAC of that beam mode: near ``mac`` means the pairing is ambiguous)} and the MAC matrix."""
+    mac = modal_assurance(beam_shapes, solid_shapes, length_m)
+    rows = []
+    for i in range(len(beam_hz)):
+        order = np.argsort(mac[i])[::-1]
+        j = int(order[0])
+        rows.append({"beam": i, "solid": j, "beam_hz": float(beam_hz[i]), "solid_hz": float(solid_hz[j]),
+                     "error_pct": 100.0 * (beam_hz[i] / solid_hz[j] - 1.0), "mac": float(mac[i, j]),
+                     "second_mac": float(mac[i, order[1]]) if order.size > 1 else 0.0})
+    return rows, mac

@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 
 from simulate.sections import Material, st_venant_beta
-from simulate.solid import classify_end_motion, ccx_available
-from simulate.validation import BarCase, bar_beam_modes, first_of_each_kind
+from simulate.errors import InputError
+from simulate.solid import PointMass, classify_end_motion, ccx_available, point_mass_cloud, rigid_motion_fit
+from simulate.validation import (BarCase, bar_beam_modes, bare_crankshaft, first_of_each_kind, modal_assurance,
+                                 pair_modes_by_shape)
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "crankshafts"
 
 
 def test_beam_bar_uncracked_axial_and_torsion_against_closed_forms():
@@ -188,3 +192,187 @@ def test_default_element_with_hutchinson_half_bars_meets_the_bar_acceptance(json
             assert 0.9 <= ratio <= 1.1, (row["depth_ratio"], kind, ratio)
             checked += 1
     assert checked >= 8
+
+
+# ----------------------------------------------------------------------------- modes by shape
+
+
+def test_rigid_motion_fit_recovers_a_rigid_motion_exactly_and_measures_deformation():
+    rng = np.random.default_rng(1)
+    pts = rng.normal(size=(30, 3)) * 0.01 + [0.1, 0.02, -0.03]
+    centre = np.array([0.1, 0.0, 0.0])
+    t, theta = rng.normal(size=3), rng.normal(size=3)
+    u = t + np.cross(theta, pts - centre)
+    coef, misfit = rigid_motion_fit(pts, u, centre)
+    assert np.allclose(coef, np.r_[t, theta], rtol=1e-10, atol=1e-12) and misfit < 1e-12
+    stretch = np.zeros_like(pts)
+    stretch[:, 0] = (pts[:, 0] - pts[:, 0].mean()) * 50.0  # uniform strain: no rigid part but the mean
+    _, misfit = rigid_motion_fit(pts, u * 0.0 + stretch, centre)
+    assert misfit > 0.5
+
+
+def test_modal_assurance_is_one_for_the_same_shape_zero_for_orthogonal_ones():
+    rng = np.random.default_rng(2)
+    a = rng.normal(size=(3, 5, 6))
+    mac = modal_assurance(a, np.stack([-2.5 * a[0], a[1] * 1e-3, a[2]]), 0.03)
+    assert np.allclose(np.diag(mac), 1.0) and np.all(mac <= 1.0 + 1e-12)
+    moves = np.zeros((1, 5, 6)); moves[0, :, :3] = 1.0
+    turns = np.zeros((1, 5, 6)); turns[0, :, 3:] = 1.0
+    assert modal_assurance(moves, turns, 0.03)[0, 0] == 0.0
+    # The rotations weigh length² as much as the translations: [1, 1] against [1, 0] gives 1/(1 + L²)
+    both = np.zeros((1, 1, 6)); both[0, 0, [0, 3]] = 1.0
+    one = np.zeros((1, 1, 6)); one[0, 0, 0] = 1.0
+    assert modal_assurance(both, one, 0.5)[0, 0] == pytest.approx(1 / 1.25)
+
+
+def test_pairing_by_shape_finds_a_permuted_and_noisy_set():
+    rng = np.random.default_rng(3)
+    q, _ = np.linalg.qr(rng.normal(size=(60, 6)))
+    beam = q.T.reshape(6, 10, 6)
+    perm = np.array([2, 0, 1, 5, 3, 4])
+    solid = beam[perm] * rng.uniform(0.5, 2, size=(6, 1, 1)) + 0.02 * rng.normal(size=beam.shape)
+    rows, _ = pair_modes_by_shape(np.arange(6.0) + 1, beam, (np.arange(6.0) + 1)[perm] * 1.1, solid, 1.0)
+    assert [r["solid"] for r in rows] == [int(np.flatnonzero(perm == i)[0]) for i in range(6)]
+    assert all(r["mac"] > 0.9 > r["second_mac"] for r in rows)
+    assert all(r["error_pct"] == pytest.approx(100 * (1 / 1.1 - 1)) for r in rows)
+
+
+def test_bare_crankshaft_carries_only_its_members_mass():
+    """Rigid translation: uᵀMu is Σ ρ A L over the elements (consistent mass) for the bare shaft,
+    plus every lumped and piston–rod mass for the full one."""
+    from simulate.assembly import assemble
+    from simulate.crankshaft import load_crankshaft
+    from simulate.mesh import build_mesh
+
+    crank = load_crankshaft(DATA / "paper_4cyl.toml")
+    rho = crank.material.density_kg_m3
+    masses = {}
+    for name, c in (("full", crank), ("bare", bare_crankshaft(crank))):
+        mesh = build_mesh(c)
+        model = assemble(mesh, "free")
+        u = np.zeros(model.dofs.n_dof)
+        u[model.dofs.components() == 1] = 1.0  # u_y everywhere
+        masses[name] = float(u @ (model.mass @ u))
+        members = sum(rho * c.section(el.section).properties(c.material).area_m2 * el.length_m for el in mesh.elements)
+    added = sum(m.mass_kg for m in crank.lumped_masses) + sum(2 * getattr(m, "pin_end_mass_kg", 0.0) for m in crank.members)
+    assert added > 10.0
+    assert masses["bare"] == pytest.approx(members, rel=1e-12)
+    assert masses["full"] == pytest.approx(members + added, rel=1e-12)
+
+
+@pytest.mark.skipif(ccx_available() is None, reason="CalculiX (ccx) is not installed: apt-get install calculix-ccx")
+@pytest.mark.parametrize("end_mass", [False, True])
+def test_solid_bar_modes_read_on_beam_nodes_pair_with_the_timoshenko_beam(tmp_path, end_mass):
+    """A free–free solid bar read by rigid fits on a beam's nodes: its first eight modes to 6.5 kHz
+    (bending both ways, torsion, axial) pair one to one with an independent Timoshenko beam's by
+    MAC > 0.99 and within 1% in Hz — two of them 0.1% apart, which only the shapes tell apart.
+    With a rigid end mass (CalculiX point masses on a rigid body holding the end face; the beam's
+    lumped mass on its end node) the same holds: the mass and its inertia reach the solid."""
+    pytest.importorskip("gmsh", reason="the gmsh Python package is not installed")
+    from simulate.modal import generalized_eigen
+    from simulate.sections import rectangle_section
+    from simulate.solid import SolidMesh, _bar_with_slot, solid_section_modes
+    from .straight_beam import assemble_straight_beam
+
+    bar = BarCase()
+    mat = bar.material
+    coords, tets, _ = _bar_with_slot(bar.length_m, bar.width_m, bar.thickness_m, 0.0,
+                                     SolidMesh(size_m=0.016, tip_size_m=0.0008, face_size_m=0.003))
+    n_el = 8
+    xs = np.linspace(0.0, bar.length_m, 2 * n_el + 1)
+    points = np.column_stack([xs, 0 * xs, 0 * xs])
+    lump = PointMass((bar.length_m, 0.0, 0.0), 2.0, (1.0e-3, 2.0e-3, 2.5e-3))
+    used = np.unique(tets)
+    face = used[np.abs(coords[used, 0] - bar.length_m) < 1e-9]
+    solid = solid_section_modes(coords, tets, mat, points, 8, tmp_path, "bar", neighbours=30,
+                                masses=[(lump, face)] if end_mass else ())
+    sec = rectangle_section(bar.width_m, bar.thickness_m, mat.poisson_ratio)
+    k, m = assemble_straight_beam(bar.length_m, n_el, sec, mat.youngs_modulus_pa, mat.shear_modulus_pa,
+                                  mat.density_kg_m3)
+    if end_mass:
+        end = 6 * (xs.size - 1)
+        m[end:end + 6, end:end + 6] += np.diag([lump.mass_kg] * 3 + list(lump.inertia_kg_m2))
+    lam, vec = generalized_eigen(k, m, 14)
+    keep = lam > (2 * math.pi) ** 2
+    beam_hz = np.sqrt(lam[keep]) / (2 * math.pi)
+    shapes = vec[:, keep].T.reshape(keep.sum(), xs.size, 6)
+    rows, _ = pair_modes_by_shape(beam_hz, shapes, solid.frequencies_hz, solid.motions, 0.03)
+    assert np.median(solid.misfit[:4]) < 0.05  # the bar's sections move nearly rigidly at low modes
+    paired = [r for r in rows if r["mac"] > 0.99]
+    assert len(paired) >= 6 and len({r["solid"] for r in paired}) == len(paired)
+    for r in paired:
+        # With the end mass: the unweighted MAC of M-orthogonal modes is no longer 0 off the pair, and
+        # the rigid end face restrains the rectangle's warping, which a St Venant beam lets free
+        # (the torsion modes 0.7 and 1.4% stiffer in the solid; bending and axial within 0.8%).
+        assert abs(r["error_pct"]) < (1.5 if end_mass else 1.0) and r["second_mac"] < (0.3 if end_mass else 0.1)
+
+
+@pytest.mark.parametrize("mass, inertia", [(10.15, (0.15, 0.075, 0.075)), (2.01, (6.38e-3, 3.65e-3, 3.65e-3)),
+                                           (3.0, (0.02, 0.03, 0.04)), (0.9, (0.0, 0.0, 0.0))])
+def test_point_mass_cloud_has_the_mass_centre_and_inertia_tensor_of_the_rigid_body(mass, inertia):
+    """Σm = M, Σm(x − p) = 0 and Σm(|r|²I − r rᵀ) = diag(I) about p — the flywheel and pulley of
+    Table 2 among them (the flywheel's I_xx = I_yy + I_zz puts nothing on the x axis)."""
+    p = np.array([0.4555, 0.01, -0.02])
+    cloud = point_mass_cloud(PointMass(tuple(p), mass, inertia))
+    m = np.array([kg for _, kg in cloud])
+    r = np.array([xyz for xyz, _ in cloud]) - p
+    assert np.all(m > 0) and m.sum() == pytest.approx(mass, rel=1e-12)
+    assert np.allclose(m @ r, 0.0, atol=1e-15)
+    tensor = sum(mk * (rk @ rk * np.eye(3) - np.outer(rk, rk)) for mk, rk in zip(m, r))
+    assert np.allclose(tensor, np.diag(inertia), rtol=1e-12, atol=1e-15)
+
+
+def test_point_mass_cloud_refuses_an_inertia_no_rigid_body_has():
+    with pytest.raises(InputError, match="no rigid body"):
+        point_mass_cloud(PointMass((0.0, 0.0, 0.0), 1.0, (1.0, 0.2, 0.2)))
+
+
+def test_crankshaft_point_masses_and_their_ties():
+    """The paper crankshaft's masses as point masses: pulley and flywheel at nodes 1 and 77 with
+    Table 2's inertia, 0.9 kg at both ends of each of the four pins (§3.4); the flywheel is held
+    by the whole end face within the radius, a pin mass by the nodes nearest to it."""
+    from simulate.crankshaft import load_crankshaft
+    from simulate.mesh import build_mesh
+    from simulate.solid import _mass_ties, crankshaft_point_masses
+
+    mesh = build_mesh(load_crankshaft(DATA / "paper_4cyl.toml"))
+    masses = crankshaft_point_masses(mesh)
+    xyz = mesh.coordinates_m
+    assert len(masses) == 2 + 8 and sum(m.mass_kg for m in masses) == pytest.approx(2.01 + 10.15 + 8 * 0.9)
+    assert masses[1].position_m == pytest.approx(tuple(xyz[76])) and masses[1].inertia_kg_m2 == (0.15, 0.075, 0.075)
+    assert all(m.inertia_kg_m2 == (0.0, 0.0, 0.0) for m in masses[2:])
+    end = xyz[:, 0].max()
+    rng = np.random.default_rng(4)
+    cloud = np.column_stack([rng.uniform(0, end, 400), rng.uniform(-0.03, 0.03, 400), rng.uniform(-0.03, 0.03, 400)])
+    face = np.column_stack([np.full(50, end), rng.uniform(-0.03, 0.03, 50), rng.uniform(-0.03, 0.03, 50)])
+    coords = np.vstack([cloud, face])
+    used = np.arange(coords.shape[0])
+    ties = _mass_ties(coords, used, masses[1], 30, 0.024)
+    expected = 400 + np.flatnonzero(np.linalg.norm(face[:, 1:], axis=1) <= 0.024)
+    assert sorted(ties.tolist()) == expected.tolist()
+    ties = _mass_ties(coords, used, masses[2], 30, 0.024)
+    d = np.linalg.norm(coords - np.asarray(masses[2].position_m), axis=1)
+    assert ties.size == 30 and d[ties].max() <= np.sort(d)[29] + 1e-15
+
+
+@pytest.mark.parametrize("count", [1, 2])
+def test_section_modes_cache_reuses_only_the_same_inputs(tmp_path, count):
+    from simulate.solid import SolidSectionModes, _cached_section_modes
+
+    calls = []
+
+    def solve():
+        calls.append(1)
+        rng = np.random.default_rng(len(calls))
+        return tuple(SolidSectionModes(np.sort(rng.uniform(100, 900, 4)), rng.normal(size=(4, 3, 6)),
+                                       rng.uniform(0, 0.1, (4, 3)), 1234) for _ in range(count))
+
+    cache = tmp_path / "modes.json"
+    first = _cached_section_modes(cache, {"mesh": [0.01], "n_modes": 4}, solve)
+    again = _cached_section_modes(cache, {"mesh": [0.01], "n_modes": 4}, solve)
+    assert len(calls) == 1 and len(again) == count and not list(tmp_path.glob("*.tmp"))
+    for a, b in zip(first, again):
+        assert np.array_equal(a.frequencies_hz, b.frequencies_hz) and np.array_equal(a.motions, b.motions)
+        assert np.array_equal(a.misfit, b.misfit) and a.n_nodes == b.n_nodes
+    other = _cached_section_modes(cache, {"mesh": [0.007], "n_modes": 4}, solve)
+    assert len(calls) == 2 and not np.array_equal(other[0].frequencies_hz, first[0].frequencies_hz)
