@@ -35,6 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 MAC_PAIRED = 0.8  # a pair this alike or more is "the same mode"; below 0.5 the solid mode has no beam partner
 MAC_UNPAIRED = 0.5
+STIFF = 100.0  # --stiffen's factor: near-rigid, and still well conditioned
 
 
 def main(argv=None) -> int:
@@ -53,6 +54,9 @@ def main(argv=None) -> int:
                    help="also crack this web element (bare crankshaft; the single-cylinder check's site: the "
                         "web's journal-side end, outer face, toward the pin) and compare the drops by mode")
     p.add_argument("--depth", type=float, default=0.2, help="with --crack-element: a/h of the crack")
+    p.add_argument("--stiffen", default="",
+                   help="probe: comma-separated section names whose beam elements get 100× their stiffness "
+                        "(e.g. web_journal_side,web_pin_side: the webs within the journal's and pin's radius)")
     p.add_argument("--threads", type=int, default=None)
     p.add_argument("--json", help="also write the table as JSON")
     args = p.parse_args(argv)
@@ -77,7 +81,16 @@ def main(argv=None) -> int:
     crank = load_crankshaft(path)
     beam_mesh = build_mesh(crank if args.with_masses else bare_crankshaft(crank))
     what = "with its masses" if args.with_masses else "bare"
-    beam_hz, beam_shapes, kinds = crankshaft_free_mode_shapes(beam_mesh, 3 * args.modes)
+    stiffen = {name: STIFF for name in args.stiffen.split(",") if name}
+    unknown = sorted(set(stiffen) - {sec.name for sec in crank.sections})
+    if unknown:
+        print(f"solid_modes: --stiffen {', '.join(unknown)}: no such section in {path.name} "
+              f"(it has {', '.join(sec.name for sec in crank.sections)})", file=sys.stderr)
+        return 2
+    if stiffen and args.crack_element is not None:
+        print("solid_modes: --stiffen is a probe of the intact modes; leave out --crack-element", file=sys.stderr)
+        return 2
+    beam_hz, beam_shapes, kinds = crankshaft_free_mode_shapes(beam_mesh, 3 * args.modes, stiffen=stiffen)
     mesh = replace(SolidMesh(), edge_ratio=args.edge_refinement).refined(args.mesh_factor)
     print(f"solid_modes: {beam_mesh.crankshaft.name} ({what}), solid mesh {mesh.tag()}, {args.modes} modes "
           "(gmsh + CalculiX; cached in --workdir)…", file=sys.stderr, flush=True)
@@ -95,6 +108,8 @@ def main(argv=None) -> int:
                                     args.length_mm * 1e-3)
     misfit = np.median(solid.misfit, axis=1)
 
+    if stiffen:
+        what += f", beam sections {', '.join(stiffen)} ×{STIFF:g} stiff (a probe)"
     print(f"{beam_mesh.crankshaft.name}, {what}, free–free; solid {solid.n_nodes} nodes ({mesh.tag()}); "
           f"MAC on the {beam_mesh.coordinates_m.shape[0]} beam nodes, rotations × {args.length_mm:g} mm")
     print(" beam  kind         beam Hz | solid  solid Hz  beam/solid−1   MAC  (next)  solid misfit")

@@ -155,15 +155,29 @@ def bare_crankshaft(crank):
     return dataclasses.replace(crank, lumped_masses=(), members=members)
 
 
-def crankshaft_free_mode_shapes(mesh, count: int, site=None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def crankshaft_free_mode_shapes(mesh, count: int, site=None, stiffen: dict[str, float] | None = None
+                                ) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Free–free elastic frequencies (Hz), shapes (n, n_nodes, 6) and kinds (by kinetic energy, as
     :func:`elastic_modes_and_kinds` names them) of the beam model, uncracked or (``site``) with
     its crack held open; shape rows in node order 1..n_nodes, global u_x, u_y, u_z, θ_x, θ_y, θ_z
-    (the crack element's mid node, where its closed form drops it, is the mean of its ends)."""
-    from .assembly import assemble
+    (the crack element's mid node, where its closed form drops it, is the mean of its ends).
+
+    ``stiffen`` = {section name: factor} multiplies the stiffness of every element of those
+    sections — a probe, not a model: with a large factor on the web elements that lie within the
+    journal's and the pin's radius it asks how much of the beam's softness against a solid is
+    the webs bending where the solid has the journal and the pin (benchmarks/solid_modes.py)."""
+    from .assembly import assemble, element_matrices
 
     model = assemble(mesh, "free", site=site)
     stiffness = model.stiffness_open if model.stiffness_open is not None else model.stiffness
+    if stiffen:
+        extra = np.zeros(stiffness.shape)
+        for element in mesh.elements:
+            factor = stiffen.get(element.section)
+            if factor is not None:
+                idx = model.dofs.indices(element.nodes)
+                extra[np.ix_(idx, idx)] += (factor - 1.0) * element_matrices(mesh, element)[0]
+        stiffness = stiffness + extra
     lam, vec = generalized_eigen(stiffness, model.mass, count + 6)
     keep = np.flatnonzero(lam > (2 * math.pi) ** 2)
     n_nodes = mesh.coordinates_m.shape[0]

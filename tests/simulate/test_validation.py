@@ -376,3 +376,18 @@ def test_section_modes_cache_reuses_only_the_same_inputs(tmp_path, count):
         assert np.array_equal(a.misfit, b.misfit) and a.n_nodes == b.n_nodes
     other = _cached_section_modes(cache, {"mesh": [0.007], "n_modes": 4}, solve)
     assert len(calls) == 2 and not np.array_equal(other[0].frequencies_hz, first[0].frequencies_hz)
+
+
+def test_stiffening_sections_never_lowers_a_frequency_and_a_factor_of_one_changes_nothing():
+    """K + (f − 1)·ΣK_e with f ≥ 1 adds a positive semi-definite matrix, so by Courant–Fischer no
+    eigenvalue falls; f = 1 is the model itself."""
+    from simulate.crankshaft import load_crankshaft
+    from simulate.mesh import build_mesh
+    from simulate.validation import crankshaft_free_mode_shapes
+
+    mesh = build_mesh(load_crankshaft(DATA / "paper_4cyl.toml"))
+    plain, _, _ = crankshaft_free_mode_shapes(mesh, 20)
+    same, _, _ = crankshaft_free_mode_shapes(mesh, 20, stiffen={"web_pin_side": 1.0})
+    stiff, _, _ = crankshaft_free_mode_shapes(mesh, 20, stiffen={"web_pin_side": 100.0, "web_journal_side": 100.0})
+    assert np.allclose(same, plain, rtol=1e-10)
+    assert np.all(stiff >= plain * (1 - 1e-10)) and stiff[0] > 1.1 * plain[0]
