@@ -631,7 +631,6 @@ def solid_crankshaft_section_modes(beam_mesh, mesh: SolidMesh = SolidMesh(edge_r
     ``beam_mesh``, read on the beam's nodes (:func:`solid_section_modes`); ``with_masses`` adds
     the beam model's lumped and piston–rod masses (:func:`crankshaft_point_masses`), each held
     rigidly by the solid around its node. Cached in ``workdir`` under a key of every input."""
-    require_tools()
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     crank, xyz = beam_mesh.crankshaft, beam_mesh.coordinates_m
@@ -646,6 +645,7 @@ def solid_crankshaft_section_modes(beam_mesh, mesh: SolidMesh = SolidMesh(edge_r
         stem += "_masses"
 
     def solve():
+        require_tools()  # only to solve: a cached result reads without gmsh or CalculiX
         coords, tets, _ = _crankshaft_with_slot(beam_mesh, None, 0.0, mesh)
         used = np.unique(tets)
         end_radius = max((crank.section(el.section).diameter_m / 2 for el in beam_mesh.elements
@@ -687,7 +687,6 @@ def solid_crankshaft_cracked_section_modes(beam_mesh, site, depth_ratio: float,
     """(cracked, uncracked-on-the-same-mesh) free–free modes of the bare solid crankshaft with a
     slot in ``site``'s web (:func:`_crankshaft_with_slot`), read on the beam's nodes; the two
     share every node, so the frequency drops carry no mesh error. Cached like the others."""
-    require_tools()
     if not 0.0 < depth_ratio <= 0.6:
         raise InputError(f"depth {depth_ratio:g}: must be in (0, 0.6] for the solid check")
     workdir = Path(workdir)
@@ -702,6 +701,7 @@ def solid_crankshaft_cracked_section_modes(beam_mesh, site, depth_ratio: float,
     stem = "".join(c if c.isalnum() else "_" for c in crank.name) + f"_e{site.element.number}_a{depth_ratio:.3f}"
 
     def solve():
+        require_tools()
         coords, tets, in_body = _crankshaft_with_slot(beam_mesh, site, depth_ratio, mesh, mouth_offset_m)
         return tuple(solid_section_modes(coords, tets[mask], material, xyz, n_modes, workdir,
                                          f"modes_{stem}_{name}_{mesh.tag()}", threads, neighbours)

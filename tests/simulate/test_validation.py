@@ -391,3 +391,36 @@ def test_stiffening_sections_never_lowers_a_frequency_and_a_factor_of_one_change
     stiff, _, _ = crankshaft_free_mode_shapes(mesh, 20, stiffen={"web_pin_side": 100.0, "web_journal_side": 100.0})
     assert np.allclose(same, plain, rtol=1e-10)
     assert np.all(stiff >= plain * (1 - 1e-10)) and stiff[0] > 1.1 * plain[0]
+
+
+REFERENCE_MODES = Path(__file__).resolve().parents[2] / "benchmarks" / "solid_reference" / "modes"
+
+
+@pytest.mark.parametrize("with_masses", [False, True])
+def test_beam_crankshaft_against_the_committed_solid_modes(monkeypatch, with_masses):
+    """The 4-cylinder beam crankshaft against its 3D solid (benchmarks/solid_reference/modes, read
+    from the cache: nothing is meshed or solved). Below 3 kHz every beam mode has one solid partner
+    (MAC ≥ 0.8, one to one) and is softer than it — 4.4–14.9% bare, 3.0–21.2% with the masses (README,
+    "The 4-cylinder crankshaft's modes to 6 kHz, by shape"); a change to the beam model that moves
+    these is a change to that section."""
+    import simulate.solid as solid
+    from simulate.crankshaft import load_crankshaft
+    from simulate.mesh import build_mesh
+    from simulate.validation import crankshaft_free_mode_shapes
+
+    def no_solving(*args, **kwargs):
+        raise AssertionError("the committed solid solve was not found under its key")
+
+    monkeypatch.setattr(solid, "_crankshaft_with_slot", no_solving)
+    crank = load_crankshaft(DATA / "paper_4cyl.toml")
+    mesh = build_mesh(crank if with_masses else bare_crankshaft(crank))
+    modes = solid.solid_crankshaft_section_modes(mesh, solid.SolidMesh(edge_ratio=4.0), 50, REFERENCE_MODES,
+                                                 with_masses=with_masses)
+    assert modes.n_nodes == 86104 and modes.frequencies_hz[-1] > 6000.0
+    beam_hz, shapes, _ = crankshaft_free_mode_shapes(mesh, 60)
+    rows, _ = pair_modes_by_shape(beam_hz, shapes, modes.frequencies_hz, modes.motions, 0.025)
+    low = [r for r in rows if r["beam_hz"] <= 3000.0]
+    assert len(low) == (15 if with_masses else 9)
+    assert all(r["mac"] >= 0.8 for r in low) and len({r["solid"] for r in low}) == len(low)
+    lo, hi = (-22.0, -2.0) if with_masses else (-16.0, -1.0)
+    assert all(lo < r["error_pct"] < hi for r in low)
