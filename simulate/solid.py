@@ -420,6 +420,15 @@ def solid_bar_modes(length_m: float, width_m: float, thickness_m: float, depth_r
     return result
 
 
+def _crankshaft_solve_key(beam_mesh, mesh: SolidMesh, n_modes: int, **fields) -> dict:
+    """The cache key of a crankshaft solid solve: the geometry (node coordinates), material, mesh
+    and mode count, and whatever else ``fields`` names (the crack, the masses)."""
+    material = beam_mesh.crankshaft.material
+    return dict(crankshaft=beam_mesh.crankshaft.name, nodes=np.round(beam_mesh.coordinates_m, 9).tolist(),
+                material=[material.youngs_modulus_pa, material.poisson_ratio, material.density_kg_m3],
+                mesh=mesh.key(), n_modes=n_modes, **fields)
+
+
 def _load_cached(cache: Path, key: dict):
     if cache.exists():  # a solve costs minutes: reuse one made with exactly these inputs
         saved = json.loads(cache.read_text())
@@ -483,11 +492,9 @@ def solid_crankshaft_modes(beam_mesh, site, depth_ratio: float, mesh: SolidMesh 
         raise ValueError("the crankshaft's first node must be at x = 0")
     length_m = float(xyz[:, 0].max())
     material = crank.material
-    key = dict(crankshaft=crank.name, element=site.element.number, cracked_end=site.cracked_end,
-               mouth_sign=site.mouth_sign, lean_sign=site.lean_sign, mouth_offset_m=mouth_offset_m,
-               depth_ratio=depth_ratio, nodes=np.round(xyz, 9).tolist(),
-               material=[material.youngs_modulus_pa, material.poisson_ratio, material.density_kg_m3],
-               mesh=mesh.key(), n_modes=n_modes)
+    key = _crankshaft_solve_key(beam_mesh, mesh, n_modes, element=site.element.number, cracked_end=site.cracked_end,
+                                mouth_sign=site.mouth_sign, lean_sign=site.lean_sign, mouth_offset_m=mouth_offset_m,
+                                depth_ratio=depth_ratio)
     stem = f"crank_e{site.element.number}_a{depth_ratio:.3f}"
     cache = workdir / f"{stem}_{mesh.tag()}.json"
     cached = _load_cached(cache, key)
@@ -636,9 +643,7 @@ def solid_crankshaft_section_modes(beam_mesh, mesh: SolidMesh = SolidMesh(edge_r
     crank, xyz = beam_mesh.crankshaft, beam_mesh.coordinates_m
     material = crank.material
     masses = crankshaft_point_masses(beam_mesh) if with_masses else []
-    key = dict(crankshaft=crank.name, nodes=np.round(xyz, 9).tolist(),
-               material=[material.youngs_modulus_pa, material.poisson_ratio, material.density_kg_m3],
-               mesh=mesh.key(), n_modes=n_modes, neighbours=neighbours)
+    key = _crankshaft_solve_key(beam_mesh, mesh, n_modes, neighbours=neighbours)
     stem = "".join(c if c.isalnum() else "_" for c in crank.name)
     if masses:  # the bare solves keep the key and name they had before masses existed
         key["masses"] = [[list(m.position_m), m.mass_kg, list(m.inertia_kg_m2)] for m in masses]
@@ -693,11 +698,9 @@ def solid_crankshaft_cracked_section_modes(beam_mesh, site, depth_ratio: float,
     workdir.mkdir(parents=True, exist_ok=True)
     crank, xyz = beam_mesh.crankshaft, beam_mesh.coordinates_m
     material = crank.material
-    key = dict(crankshaft=crank.name, element=site.element.number, cracked_end=site.cracked_end,
-               mouth_sign=site.mouth_sign, lean_sign=site.lean_sign, mouth_offset_m=mouth_offset_m,
-               depth_ratio=depth_ratio, nodes=np.round(xyz, 9).tolist(),
-               material=[material.youngs_modulus_pa, material.poisson_ratio, material.density_kg_m3],
-               mesh=mesh.key(), n_modes=n_modes, neighbours=neighbours)
+    key = _crankshaft_solve_key(beam_mesh, mesh, n_modes, neighbours=neighbours, element=site.element.number,
+                                cracked_end=site.cracked_end, mouth_sign=site.mouth_sign, lean_sign=site.lean_sign,
+                                mouth_offset_m=mouth_offset_m, depth_ratio=depth_ratio)
     stem = "".join(c if c.isalnum() else "_" for c in crank.name) + f"_e{site.element.number}_a{depth_ratio:.3f}"
 
     def solve():

@@ -70,12 +70,17 @@ def elastic_modes_and_kinds(k: np.ndarray, m: np.ndarray, components: np.ndarray
     lam, vec = generalized_eigen(k, m, count + 6)
     freqs, kinds = [], []
     for j in np.flatnonzero(lam > (2 * math.pi) ** 2):
-        en = kinetic_energy_fractions(vec[:, j], m @ vec[:, j], components)
-        groups = {"axial": en["axial"], "torsion": en["torsion"], "bending_xz": en["plane_O"],
-                  "bending_xy": en["plane_I"]}
         freqs.append(math.sqrt(lam[j]) / (2 * math.pi))
-        kinds.append(max(groups, key=groups.get))
+        kinds.append(mode_kind(vec[:, j], m @ vec[:, j], components))
     return np.array(freqs), kinds
+
+
+def mode_kind(phi: np.ndarray, m_phi: np.ndarray, components: np.ndarray) -> str:
+    """The dof group holding most of a mode's kinetic energy, named like the solid's kinds."""
+    en = kinetic_energy_fractions(phi, m_phi, components)
+    groups = {"axial": en["axial"], "torsion": en["torsion"], "bending_xz": en["plane_O"],
+              "bending_xy": en["plane_I"]}
+    return max(groups, key=groups.get)
 
 
 def first_of_each_kind(freqs: np.ndarray, kinds: list[str]) -> dict[str, float]:
@@ -188,12 +193,8 @@ def crankshaft_free_mode_shapes(mesh, count: int, site=None, stiffen: dict[str, 
     if site is not None and not present.all():
         a, mid, b = site.element.nodes
         shapes[:, mid - 1] = 0.5 * (shapes[:, a - 1] + shapes[:, b - 1])
-    components, kinds = model.dofs.components(), []
-    for j in keep:
-        en = kinetic_energy_fractions(vec[:, j], model.mass @ vec[:, j], components)
-        groups = {"axial": en["axial"], "torsion": en["torsion"], "bending_xz": en["plane_O"],
-                  "bending_xy": en["plane_I"]}
-        kinds.append(max(groups, key=groups.get))
+    components = model.dofs.components()
+    kinds = [mode_kind(vec[:, j], model.mass @ vec[:, j], components) for j in keep]
     return np.sqrt(lam[keep]) / (2 * math.pi), shapes, kinds
 
 
