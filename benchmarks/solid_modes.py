@@ -156,7 +156,7 @@ def main(argv=None) -> int:
             print("solid_modes: --crack-element compares the bare crankshaft; leave out --with-masses", file=sys.stderr)
             return 2
         try:
-            drops = crack_drops(beam_mesh, rows, args)
+            drops = crack_drops(beam_mesh, args)
         except InputError as exc:
             print(f"solid_modes: {exc}", file=sys.stderr)
             return 2
@@ -172,12 +172,16 @@ def main(argv=None) -> int:
     return 0
 
 
-def crack_drops(beam_mesh, intact_rows, args) -> dict:
-    """Frequency drop of each paired mode, beam (crack open) against solid (slot, same mesh)."""
+def crack_drops(beam_mesh, args) -> dict:
+    """Frequency drop of each paired mode, beam (crack open) against solid (slot, same mesh).
+
+    The beam is paired with the slotted solid's own intact twin (its mesh is finer at the slot
+    than the uncracked solve's, so mode numbers need not agree between the two)."""
     from simulate.cli import SINGLE_CYLINDER_MOUTH_OFFSET_M
     from simulate.crack import CALIBRATED
     from simulate.solid import SolidMesh, solid_crankshaft_cracked_section_modes
-    from simulate.validation import crankshaft_free_mode_shapes, modal_assurance, single_cylinder_crack_site
+    from simulate.validation import (crankshaft_free_mode_shapes, modal_assurance, pair_modes_by_shape,
+                                     single_cylinder_crack_site)
 
     # closed_element "intact": the shipped protocols' crack model, which keeps the web's mid node
     options = replace(CALIBRATED, closed_element="intact")
@@ -192,8 +196,10 @@ def crack_drops(beam_mesh, intact_rows, args) -> dict:
     b0_hz, b0, _ = crankshaft_free_mode_shapes(beam_mesh, 3 * args.modes)
     b1_hz, b1, _ = crankshaft_free_mode_shapes(beam_mesh, 3 * args.modes, site)
     beam_track = modal_assurance(b0, b1, length)  # intact beam mode → the cracked one most like it
-    # the slotted solid's intact partner of each intact-solid mode: same mesh, so the same mode by shape
-    solid_pairs, _ = track_modes(intact, cracked, length)
+    intact_rows, _ = pair_modes_by_shape(b0_hz, b0, intact.frequencies_hz, intact.motions, length)
+    # each intact solid mode → the slotted one most like it (the same nodes, so the same mode by shape)
+    solid_pairs, _ = pair_modes_by_shape(intact.frequencies_hz, intact.motions, cracked.frequencies_hz,
+                                         cracked.motions, length)
     rows = []
     print(f"slot a/h {args.depth:g}, web element {args.crack_element} (solid {cracked.n_nodes} nodes): "
           "frequency drop by mode, beam (crack open) and solid")
@@ -212,14 +218,6 @@ def crack_drops(beam_mesh, intact_rows, args) -> dict:
         print(f" {r['beam'] + 1:4d}  {r['beam_hz']:7.0f}  {r['solid_hz']:8.0f}  {r['mac']:.2f} | {beam_drop:8.3f}%"
               f"  {solid_drop:9.3f}%  {ratio:5.2f}")
     return {"element": args.crack_element, "depth_ratio": args.depth, "solid_nodes": cracked.n_nodes, "rows": rows}
-
-
-def track_modes(intact, cracked, length_m):
-    """Each intact solid mode's cracked counterpart on the same mesh (largest MAC)."""
-    from simulate.validation import pair_modes_by_shape
-
-    return pair_modes_by_shape(intact.frequencies_hz, intact.motions, cracked.frequencies_hz, cracked.motions,
-                               length_m)
 
 
 if __name__ == "__main__":
