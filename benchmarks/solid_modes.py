@@ -126,8 +126,8 @@ def main(argv=None) -> int:
     bands = []
     edges = [0.0, 3000.0, args.max_hz] if args.max_hz > 3000.0 else [0.0, args.max_hz]
     for lo, hi in zip(edges[:-1], edges[1:]):
-        in_band = [r for r in shown if lo < r["solid_hz"] <= hi or lo < r["beam_hz"] <= hi]
-        paired = [r for r in in_band if r["mac"] >= MAC_PAIRED]
+        # a pair belongs to its beam mode's band (its solid partner may lie across the edge)
+        paired = [r for r in shown if lo < r["beam_hz"] <= hi and r["mac"] >= MAC_PAIRED]
         n_solid = int(np.sum((solid.frequencies_hz > lo) & (solid.frequencies_hz <= hi)))
         n_beam = int(np.sum((beam_hz > lo) & (beam_hz <= hi)))
         err = [abs(r["error_pct"]) for r in paired]
