@@ -1,5 +1,5 @@
 """How much the crack element's closed (depth-0) form moves a healthy engine's lines (crack option
-closed_element; README, "Datasets").
+closed_element; docs/datasets.md, "Datasets").
 
 With the paper's form (D11) the cracked web becomes a 2-node element with EB mass and no rotary
 inertia, its mid node dropped, so a crankshaft with a closed crack is not the uncracked one. The

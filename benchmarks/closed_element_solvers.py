@@ -1,5 +1,5 @@
 """The crack element's two closed forms (crack option closed_element) through both solvers:
-issue 5's fast-vs-reference case and physics.md T7.4's step halving (README, "Datasets").
+issue 5's fast-vs-reference case and physics.md T7.4's step halving (docs/datasets.md, "Datasets").
 
 For each form, the paper crankshaft at 1,500 rpm, 40 harmonics:
 - element 16, a/h = 0.4, the default crack model: R_c per channel from the reference solver at

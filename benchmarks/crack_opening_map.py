@@ -16,7 +16,7 @@ with p.
     OMP_NUM_THREADS=1 python benchmarks/crack_opening_map.py [--webs 5,7,14,16,23,25,32,34] [--depth 0.3]
     OMP_NUM_THREADS=1 python benchmarks/crack_opening_map.py --threshold [--webs 7,14] [--depths 0.05,0.3,0.5]
 
-Result (README, "Cracks that never open"; 2 min): webs 7, 14, 25, 32 never open below
+Result (docs/classifier.md, "Cracks that never open"; 2 min): webs 7, 14, 25, 32 never open below
 p* ≈ 2.6–2.8 MPa × (rpm/2100)² (p*/(rpm/2100)² 2.64 / 2.60 / 2.51 at 2,100 / 2,550 / 3,000 rpm for
 web 7; the same to the digit at a/h 0.05, 0.3 and 0.5: whether a crack opens is decided in the
 closed state, which does not depend on the depth); webs 5 and 34 open down to 3 MPa up to

@@ -26,7 +26,7 @@ model_updating_study.SCALE (the protocol's half-ranges about the nominal engine)
         [--config data/configs/realistic_union_intact_snr30.toml] [--webs 5,34] [--min-depth 0.3]
         [--records 16] [--iterations 5] [--workers 2]
 
-Result (README, "Where the end-web depth miss comes from"; the shipped model, the first 12 such
+Result (docs/classifier.md, "Deep end-web cracks: not a global ambiguity either"; the shipped model, the first 12 such
 samples of the 30 dB set, 5 iterations, 10 min on one core): the model's estimates are 3–22 points
 off (median 10; 11 of 12 too shallow), and the records rule every one out: d_min 27–469, median 69, none below
 3 — the fit lowers d by 10–65% only. Near the true engine no nuisance makes the model's depth look

@@ -2,7 +2,7 @@
 
 `crankcrack healthy-table` tabulates a protocol's nominal healthy engine over speed and load
 (simulate/healthy_table.py); `crankcrack train --healthy-table` feeds the classifier each
-sample's lines relative to it (README, "A physics baseline as input"). This script is the
+sample's lines relative to it (docs/classifier.md, "A physics baseline as input"). This script is the
 detector the table allows without any learning: the residual energy
 T = Σ (A − A_table)² / σ² over every line carried (σ² the sample's noise variance per line, as
 the generator drew it), thresholded at 1% false alarms on the file's healthy engines, with the

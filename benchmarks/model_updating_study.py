@@ -13,7 +13,7 @@ outside the fitted model.
 
     OMP_NUM_THREADS=1 python benchmarks/model_updating_study.py [--records 24] [--workers 2]   # 5 min
 
-Result (24 records, README): the fit reaches the noise floor on only 3 of 12 healthy records; the
+Result (24 records, docs/classifier.md): the fit reaches the noise floor on only 3 of 12 healthy records; the
 others stop in local minima 10–50× above it. Where it converges, healthy records end 0.3–0.4 σ
 below their noise energy and cracked ones above it, even 2.4–2.9% cracks (+2.8, +4.2 σ): the
 route works where the fit does, and the fit needs a global search first.

@@ -1,6 +1,6 @@
 """The beam crankshaft's free–free modes against a 3D solid's, by shape, up to the dataset's band.
 
-Why: the 6 kHz study protocol (README, "A 6 kHz band") finds shallow cracks from resonances at
+Why: the 6 kHz study protocol (docs/classifier.md, "A 6 kHz band") finds shallow cracks from resonances at
 3–6 kHz, where the beam model was checked only against the bar (the paper's Table 3 stops at
 1.1 kHz, the single-cylinder solid check at its first six modes). Here the intact crankshaft of
 ``--crankshaft`` is built as a solid from the beam model's own elements (``simulate.solid``:

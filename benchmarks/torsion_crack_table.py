@@ -104,7 +104,7 @@ def main():
     parser.add_argument("--length-factor", type=float, default=1.0)
     parser.add_argument("--richardson", type=float, default=None, metavar="P",
                         help="solve on the slot mesh and on one twice as fine and print the "
-                             "extrapolation C₂ + (C₂ − C₁)/(2^P − 1) (P = 1.43 measured, see the README)")
+                             "extrapolation C₂ + (C₂ − C₁)/(2^P − 1) (P = 1.43 measured, see docs/validation.md)")
     parser.add_argument("--workdir", default="benchmarks/solid_reference/torsion")
     args = parser.parse_args()
     require_tools()

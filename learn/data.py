@@ -99,7 +99,7 @@ def hz_view(levels: np.ndarray, rpm: np.ndarray, hz_step: float) -> np.ndarray:
 
     In the order domain a resonance, fixed in Hz, sits at a line that moves with the speed; on
     this grid it stays put, at every speed — also at speeds the network was not trained at
-    (README, "Speed extrapolation"). NaN where a grid point lies below the first line or beyond
+    (docs/classifier.md, "Speed extrapolation"). NaN where a grid point lies below the first line or beyond
     the last carried one."""
     levels = np.asarray(levels, np.float32)
     k = levels.shape[-1]
@@ -121,10 +121,10 @@ def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=Non
     cancel there, so the network need not learn the scaling. With a ``table``
     (simulate.healthy_table.HealthyTable) and the reported ``rpm`` of each sample, also the lines
     relative to the nominal healthy engine at that speed and at the load fitted to the sample's
-    in-band lines: what is left is the engine's own deviation and the crack (README, "A physics
+    in-band lines: what is left is the engine's own deviation and the crack (docs/classifier.md, "A physics
     baseline as input"). Without ``absolute`` the log spectra themselves are left out: their level
     grows with speed (inertia forces ∝ Ω²), so it tells a network the speed, which does not
-    extrapolate past the trained speeds (README, "Speed extrapolation"). With ``hz_step`` (Hz), last,
+    extrapolate past the trained speeds (docs/classifier.md, "Speed extrapolation"). With ``hz_step`` (Hz), last,
     the relative lines again on a fixed frequency grid (:func:`hz_view`; needs ``rpm``), which
     learn.model.CrackNet reads with a branch of its own."""
     x = log_spectra(spectra)

@@ -101,7 +101,7 @@ def _conv_stack(rows: int, cfg: ModelConfig) -> nn.Sequential:
         # Flattening keeps *which* line carries energy; a narrow 1×1 projection first keeps
         # the dense layer small (2w·K/4 → bottleneck·K/4 inputs), which is where the model
         # overfits: on 17.5k simulations its training loss kept falling for 8 epochs after the
-        # validation loss had stopped (README, "Results on the realistic protocol").
+        # validation loss had stopped (docs/classifier.md, "Results on the realistic protocol").
         stack.append(nn.Conv1d(2 * w, cfg.bottleneck, 1))
         stack.append(nn.GELU())
     return stack

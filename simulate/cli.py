@@ -458,7 +458,7 @@ def _float(text: str) -> float:
 
 
 # The single-cylinder solid's grading at its re-entrant shaft–web edges: 4× finer there meets the
-# 0.5% convergence target (README, "The crack element against 3D solids").
+# 0.5% convergence target (docs/validation.md, "The crack element against 3D solids").
 DEFAULT_EDGE_REFINEMENT = 4.0
 
 

@@ -62,7 +62,7 @@ class CrackModelOptions:
                   TORSION_SOLID_FACTORS_*, 0° or 45°, w/h in [1, 4], a_r ≤ 0.6; exact tractions only)
     closed_element  "paper" (D11: the web element becomes the paper's 2-node element with its EB
                   mass, no rotary inertia, mid node dropped — a depth-0 crack then moves the
-                  spectrum as much as a 5% crack does, README) or "intact" (the cracked web keeps
+                  spectrum as much as a 5% crack does, docs/datasets.md) or "intact" (the cracked web keeps
                   its 3-node Timoshenko element, mass and mid node included, and the crack adds
                   K_ec(a) − K_ec(0) on its end nodes: statically the same cracked element, and a
                   closed or depth-0 crack is exactly the uncracked crankshaft)

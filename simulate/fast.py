@@ -412,7 +412,8 @@ def _on_grid(hat: np.ndarray, k: int) -> np.ndarray:
 
 # Compiled without fastmath: its reassociation made a process that compiles these kernels and one that
 # loads them from numba's cache round differently (1e-11 on chattering webs after thousands of
-# switches), which a resumed or --reuse'd dataset's bit-for-bit probe refuses. Cost: ≤ 6% (README).
+# switches), which a resumed or --reuse'd dataset's bit-for-bit probe refuses. Cost: ≤ 6% (4a2ca90's
+# README: web 7 7.16 → 7.57 s, the quiet cases −6…+2%).
 @njit(cache=True)
 def _series(coef, omega_half, t):
     """Σ_n coef[n] e^{iΩ_n t} (complex), n = 0..N, by phasor recurrence; and its t-derivative."""

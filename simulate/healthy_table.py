@@ -6,7 +6,7 @@ speed (resonances fixed in Hz sweep across the orders) and with load (the gas fo
 has to learn that dependence from examples before it can see a shallow crack against it; this
 module simulates it once instead, on a grid, so that a sample's lines can be read *relative to the
 healthy engine at its own speed and load* (learn.data.model_inputs). The classifier study of issue
-7 measured what that buys (README, "A physics baseline as input").
+7 measured what that buys (docs/classifier.md, "A physics baseline as input").
 
 The grid is geometric in speed (``rpm_step`` relative; the tachometer's own error in the protocols
 is ±0.5%) and uniform in peak pressure; lines are stored as log10 amplitudes and read by linear

@@ -68,7 +68,7 @@ def cowper_shear_factor_rectangle(poisson_ratio: float) -> float:
 # Hutchinson's rectangle coefficient has a pole where the section is about 5.5× wider (across the
 # shear) than deep (along it) at ν = 0.3 and turns negative beyond: a wide section's anticlastic
 # stiffening lumped into the shear term. Past 4 it stops describing a beam (the 100 × 25 mm bar's
-# higher bending modes come out 1.8% stiff against a solid, README); the option refuses it there.
+# higher bending modes come out 1.8% stiff against a solid, docs/validation.md); the option refuses it there.
 HUTCHINSON_MAX_WIDTH_RATIO = 4.0
 SHEAR_COEFFICIENTS = ("cowper", "hutchinson")
 _HUTCHINSON_TERMS = np.arange(1, 4001, dtype=float)  # tail ~ n⁻⁴: the sum is exact to ~1e-12
@@ -172,7 +172,7 @@ def rectangle_section(width_m: float, thickness_m: float, poisson_ratio: float,
     default); "hutchinson" — Hutchinson's aspect-dependent value per direction (shear along e2:
     depth w across h; along e3: depth h across w). On the 400 × 70 × 41 mm bar Hutchinson's puts
     the first four x–z bending frequencies within 0.2% of a C3D10 solid's, Cowper's 0.08–0.53%
-    low (README, "The crack element against 3D solids")."""
+    low (docs/validation.md, "The crack element against 3D solids")."""
     w, h = width_m, thickness_m
     if _check_shear_coefficient(shear_coefficient) == "hutchinson":
         k_y = hutchinson_shear_factor_rectangle(w, h, poisson_ratio)

@@ -205,7 +205,7 @@ def test_shipped_training_configs_load():
     assert not default.use_rpm and not speed.use_rpm
     with_rpm = load_train_config(configs / "train_speed_extrapolation_with_rpm.toml")
     assert with_rpm == dataclasses.replace(load_train_config(configs / "train_speed_extrapolation.toml"), use_rpm=True)
-    # The input studies (README, "Speed extrapolation: what the network keys on"): each is its
+    # The input studies (docs/classifier.md, "Speed extrapolation: what the network keys on"): each is its
     # shipped pair with one input changed, trained on one thread.
     for base, study, change in [("train_default", "train_hz_view", {"hz_view": True}),
                                 ("train_speed_extrapolation", "train_speed_extrapolation_hz_view", {"hz_view": True}),
