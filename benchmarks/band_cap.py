@@ -1,5 +1,5 @@
 """A dataset file with its band capped at a frequency: every line above MAX_HZ at each sample's
-speed blanked, as the generator leaves the lines above ``spectra.max_hz`` (issue 7; README, "The
+speed blanked, as the generator leaves the lines above ``spectra.max_hz`` (issue 7; docs/validation.md, "The
 4-cylinder crankshaft's modes to 6 kHz, by shape").
 
 Why: the union protocol carries 240 half-orders above 1,500 rpm, up to 6 kHz at 3,000 rpm, and

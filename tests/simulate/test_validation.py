@@ -400,7 +400,7 @@ REFERENCE_MODES = Path(__file__).resolve().parents[2] / "benchmarks" / "solid_re
 def test_beam_crankshaft_against_the_committed_solid_modes(monkeypatch, with_masses):
     """The 4-cylinder beam crankshaft against its 3D solid (benchmarks/solid_reference/modes, read
     from the cache: nothing is meshed or solved). Below 3 kHz every beam mode has one solid partner
-    (MAC ≥ 0.8, one to one) and is softer than it — 4.4–14.9% bare, 3.0–21.2% with the masses (README,
+    (MAC ≥ 0.8, one to one) and is softer than it — 4.4–14.9% bare, 3.0–21.2% with the masses (docs/validation.md,
     "The 4-cylinder crankshaft's modes to 6 kHz, by shape"); a change to the beam model that moves
     these is a change to that section."""
     import simulate.solid as solid
