@@ -3,9 +3,18 @@ below rpm_max_train on the speeds above it, next to a random-split model's AUC o
 split and on the test samples of that split above rpm_max_train.
 
     python benchmarks/speed_extrapolation.py runs/model6k/model.pt runs/model6k_speed/model.pt [--bootstrap 200]
+    python benchmarks/speed_extrapolation.py RANDOM/model.pt SPEED_S0/model.pt SPEED_S1/model.pt ...
 
 ``--bootstrap N``: a 95% interval of the drop, resampling the simulations of both test sets
 (independently: they are different simulations).
+
+With several speed-split models (other seeds of one config) each is scored alone, then their
+ensemble: the mean of their presence logits. Every speed split's test set is the same (all the
+samples above rpm_max_train, whatever the seed), so the logits line up sample by sample. Result
+(2026-12-18, fifteenth session; the shipped config's four seeds, docs/classifier.md "The
+speed-extrapolation drop over four training seeds"): the ensemble of four loses 0.020 against the
+single random-split model — but at four times the training time, and against one random-split
+model, not an ensemble of its own.
 """
 
 import argparse
@@ -37,12 +46,21 @@ def auc10(t, pos, score, mask=None):
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("random_split_model")
-    p.add_argument("speed_split_model")
+    p.add_argument("speed_split_models", nargs="+", metavar="speed_split_model")
     p.add_argument("--bootstrap", type=int, default=0, metavar="N")
     args = p.parse_args()
     t, pos, s, _ = test_scores(args.random_split_model)
-    t2, pos2, s2, ck2 = test_scores(args.speed_split_model)
+    runs = [test_scores(m) for m in args.speed_split_models]
+    t2, pos2, _, ck2 = runs[0]
     limit = ck2["train_config"]["rpm_max_train"]
+    for m, (_, pos_m, _, ck_m) in zip(args.speed_split_models, runs):
+        if ck_m["train_config"]["rpm_max_train"] != limit or not np.array_equal(pos_m, pos2):
+            raise SystemExit(f"speed_extrapolation: {m} has another speed split than {args.speed_split_models[0]}")
+    if len(runs) > 1:
+        for m, (_, _, s_m, _) in zip(args.speed_split_models, runs):
+            print(f"  {m}: trained ≤ {limit:.0f} rpm, tested above: AUC {auc10(t2, pos2, s_m)[0]:.4f}")
+        print(f"the {len(runs)} speed-split models' ensemble (mean presence logit):")
+    s2 = np.mean([r[2] for r in runs], axis=0)
     a_all, n_all = auc10(t, pos, s)
     a_high, n_high = auc10(t, pos, s, t.rpm[pos] > limit)
     a_ext, n_ext = auc10(t2, pos2, s2)
