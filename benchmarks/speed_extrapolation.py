@@ -11,8 +11,8 @@ split and on the test samples of that split above rpm_max_train.
 With several speed-split models (other seeds of one config) each is scored alone, then their
 ensemble: the mean of their presence logits. Every speed split's test set is the same (all the
 samples above rpm_max_train, whatever the seed), so the logits line up sample by sample. Result
-(2026-12-18, fifteenth session; the shipped config's four seeds, docs/classifier.md "The
-speed-extrapolation drop over four training seeds"): the ensemble of four loses 0.020 against the
+(2026-12-18, fifteenth session; the shipped config's four seeds, docs/classifier.md "The four
+seeds as one model, and snapshots of one run"): the ensemble of four loses 0.020 against the
 single random-split model — but at four times the training time, and against one random-split
 model, not an ensemble of its own.
 """
@@ -54,7 +54,8 @@ def main():
     t2, pos2, _, ck2 = runs[0]
     limit = ck2["train_config"]["rpm_max_train"]
     for m, (_, pos_m, _, ck_m) in zip(args.speed_split_models, runs):
-        if ck_m["train_config"]["rpm_max_train"] != limit or not np.array_equal(pos_m, pos2):
+        if (ck_m["train_config"]["rpm_max_train"] != limit or ck_m["dataset_sha256"] != ck2["dataset_sha256"]
+                or not np.array_equal(pos_m, pos2)):
             raise SystemExit(f"speed_extrapolation: {m} has another speed split than {args.speed_split_models[0]}")
     if len(runs) > 1:
         for m, (_, _, s_m, _) in zip(args.speed_split_models, runs):
