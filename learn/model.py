@@ -36,6 +36,7 @@ class ModelConfig:
     use_rpm: bool = True  # True for checkpoints older than the option; TrainConfig (shipped: False) sets it
     hz_rows: int = 0  # > 0: the last rows are a fixed-Hz grid (learn.data.hz_view), read by a branch of their own
     speed_adversary: bool = False  # a head guessing the speed, which the trunk learns to confuse (training only)
+    linear_presence: bool = False  # add a linear function of the whole (normalised) input to the presence logit
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -56,6 +57,11 @@ class CrackNet(nn.Module):
             nn.Linear(cfg.hidden, cfg.hidden), nn.GELU(),
         )
         self.presence = nn.Linear(cfg.hidden, 1)
+        # A "wide" path beside the deep one (Cheng et al. 2016, "Wide & deep learning"): past the
+        # trained speeds a logistic regression on the same lines loses least AUC of every method
+        # (docs/classifier.md, "Every method past the trained speeds"); a linear term in the
+        # presence logit lets the network keep that part of the evidence linear.
+        self.presence_linear = nn.Linear(cfg.channels * cfg.half_orders, 1) if cfg.linear_presence else None
         self.depth = nn.Linear(cfg.hidden, len(QUANTILES))
         self.location = nn.Linear(cfg.hidden, cfg.webs)
         # Adversarial training with the speed as the domain: this head learns to read the speed
@@ -80,7 +86,10 @@ class CrackNet(nn.Module):
         # Quantiles in order by construction: q50, then non-negative offsets either side.
         mid = q[:, 1]
         depth = torch.stack([mid - nn.functional.softplus(q[:, 0]), mid, mid + nn.functional.softplus(q[:, 2])], 1)
-        out = {"presence": self.presence(h)[:, 0], "depth": depth, "location": self.location(h)}
+        presence = self.presence(h)[:, 0]
+        if self.presence_linear is not None:
+            presence = presence + self.presence_linear(x.flatten(1))[:, 0]
+        out = {"presence": presence, "depth": depth, "location": self.location(h)}
         if self.speed is not None:
             # The head's guess from features it cannot change (its own loss), and its guess with its
             # weights frozen, whose gradient reaches only the trunk (the confusion loss).

@@ -72,6 +72,7 @@ class TrainConfig:
     train_samples: int | None = None  # learning curves: a seeded subset of the training split; validation/test unchanged
     healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
     noise_augmentation: float = 0.0  # per epoch, this share of the training samples re-measured at a lower SNR (learn.data.lower_snr)
+    linear_presence: bool = False  # learn.model.ModelConfig.linear_presence: a linear path beside the network for presence
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -86,7 +87,7 @@ def load_train_config(path, **overrides) -> TrainConfig:
                     "weight_speed_adversary", "noise_augmentation"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
-        for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm"):
+        for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm", "linear_presence"):
             flag = t.raw(key, getattr(d, key), "true or false")
             if not isinstance(flag, bool):
                 raise t.fail(key, "must be true or false")
@@ -203,7 +204,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     mcfg = ModelConfig(channels=x.shape[1], half_orders=x.shape[2], webs=len(table.web_elements),
                        width=cfg.width, hidden=cfg.hidden, dropout=cfg.dropout, bottleneck=cfg.bottleneck,
                        use_rpm=cfg.use_rpm, hz_rows=len(table.channels) if cfg.hz_view else 0,
-                       speed_adversary=cfg.weight_speed_adversary > 0)
+                       speed_adversary=cfg.weight_speed_adversary > 0, linear_presence=cfg.linear_presence)
     model = CrackNet(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)

@@ -212,10 +212,40 @@ def test_shipped_training_configs_load():
                                 ("train_default", "train_relative_only", {"absolute_levels": False}),
                                 ("train_speed_extrapolation", "train_speed_extrapolation_relative_only", {"absolute_levels": False}),
                                 ("train_default", "train_speed_adversary", {"weight_speed_adversary": 1.0}),
-                                ("train_speed_extrapolation", "train_speed_extrapolation_speed_adversary", {"weight_speed_adversary": 1.0})]:
+                                ("train_speed_extrapolation", "train_speed_extrapolation_speed_adversary", {"weight_speed_adversary": 1.0}),
+                                ("train_default", "train_linear_presence", {"linear_presence": True}),
+                                ("train_speed_extrapolation", "train_speed_extrapolation_linear_presence", {"linear_presence": True})]:
         expected = dataclasses.replace(load_train_config(configs / f"{base}.toml"), threads=1, **change)
         assert load_train_config(configs / f"{study}.toml") == expected, study
     assert load_train_config(configs / "train_noise_augmentation.toml") == dataclasses.replace(default, noise_augmentation=0.5)
+
+
+def test_linear_presence_adds_an_affine_function_of_the_whole_input_to_the_presence_logit_only():
+    """ModelConfig.linear_presence: presence = deep logit + w·vec(x) + b over every input row and
+    line; depth and location are the deep network's alone; off, there is no such parameter (so a
+    checkpoint written before the key existed loads as before)."""
+    import torch
+
+    from learn.model import CrackNet, ModelConfig
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(channels=12, half_orders=240, webs=8, width=8, bottleneck=4, use_rpm=False, linear_presence=True)
+    model = CrackNet(cfg).eval()
+    x, r = torch.randn(5, 12, 240), torch.zeros(5)
+    with torch.no_grad():
+        w, b = torch.randn(1, 12 * 240), torch.tensor([0.7])
+        model.presence_linear.weight.copy_(w)
+        model.presence_linear.bias.copy_(b)
+        out = model(x, r)
+        model.presence_linear.weight.zero_()
+        model.presence_linear.bias.zero_()
+        deep = model(x, r)
+    expected = (x.reshape(5, -1).double() @ w.double().T)[:, 0] + 0.7  # the affine map, by hand
+    assert torch.allclose((out["presence"] - deep["presence"]).double(), expected, atol=1e-4)
+    assert torch.equal(out["depth"], deep["depth"]) and torch.equal(out["location"], deep["location"])
+    plain = CrackNet(ModelConfig(channels=12, half_orders=240, webs=8, width=8, bottleneck=4, use_rpm=False))
+    assert plain.presence_linear is None
+    assert sum(p.numel() for p in model.parameters()) - sum(p.numel() for p in plain.parameters()) == 12 * 240 + 1
 
 
 def test_bottleneck_shrinks_the_dense_input_and_older_configs_load_without_it():
