@@ -60,7 +60,8 @@ class CrackNet(nn.Module):
         # A "wide" path beside the deep one (Cheng et al. 2016, "Wide & deep learning"): past the
         # trained speeds a logistic regression on the same lines loses least AUC of every method
         # (docs/classifier.md, "Every method past the trained speeds"); a linear term in the
-        # presence logit lets the network keep that part of the evidence linear.
+        # presence logit lets the network keep that part of the evidence linear. A study option: it
+        # halves one seed's drop but costs detection at the trained speeds (docs/classifier.md).
         self.presence_linear = nn.Linear(cfg.channels * cfg.half_orders, 1) if cfg.linear_presence else None
         self.depth = nn.Linear(cfg.hidden, len(QUANTILES))
         self.location = nn.Linear(cfg.hidden, cfg.webs)
