@@ -119,8 +119,11 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     p_web = np.exp(logits - logits.max())
     p_web /= p_web.sum()
     order = np.argsort(p_web)[::-1][:top]
+    trained = ckpt.get("training_rpm")  # absent from checkpoints written before it was stored
     return {"presence_probability": prob,
             "depth_ratio": float(max(q[1], 0.0)), "depth_interval_90": [float(max(q[0] - margin, 0.0)), float(q[2] + margin)],
             "webs": [{"element": int(ckpt["web_elements"][i]), "probability": float(p_web[i])} for i in order],
             "rpm": rpm, "sample_rate_hz": fs, "cycles_used": int(math.floor(
-                min(v.size for v in signals.values()) / fs / (120.0 / rpm) + 1e-9))}
+                min(v.size for v in signals.values()) / fs / (120.0 / rpm) + 1e-9)),
+            "training_rpm_range": trained,
+            "outside_training_speeds": None if trained is None else bool(not trained[0] <= rpm <= trained[1])}

@@ -273,6 +273,9 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "healthy_table": None if healthy is None else {"path": str(Path(cfg.healthy_table).resolve()),
                                                        "sha256": healthy.sha256},
         "best_epoch": best_epoch, "history": history,
+        # The reported speeds it learned from: past them no method sizes or places a crack
+        # (docs/classifier.md, "Every method past the trained speeds"), so diagnose says so.
+        "training_rpm": [float(table.rpm[tr].min()), float(table.rpm[tr].max())],
     }
     torch.save(checkpoint, out_dir / "model.pt")
     np.savez(out_dir / "split.npz", train=table.index[tr], validation=table.index[va], test=table.index[te])

@@ -733,6 +733,11 @@ def _cmd_diagnose(args) -> int:
     from learn.diagnose import diagnose
 
     d = diagnose(args.model, args.signal, args.rpm)
+    if d["outside_training_speeds"]:
+        lo, hi = d["training_rpm_range"]
+        print(f"diagnose: warning: {args.rpm:g} rpm is outside the speeds this model was trained on "
+              f"({lo:.0f}–{hi:.0f} rpm): past them its depth and web are not reliable, nor is its "
+              "false-alarm rate (docs/classifier.md, \"Every method past the trained speeds\")", file=sys.stderr)
     if args.json:
         print(json.dumps(d))
         return 0

@@ -110,3 +110,40 @@ def test_diagnose_bad_input_is_one_line_exit_2(model, learnable, tmp_path, capsy
     code = main(["diagnose", "--model", str(model), "--signal", str(path), "--rpm", str(rpm_arg)])
     err = capsys.readouterr().err.strip()
     assert code == 2 and message in err and err.count("\n") == 0, err
+
+
+def test_diagnose_warns_outside_the_speeds_the_model_was_trained_on(model, learnable, tmp_path, capsys):
+    """The checkpoint keeps the reported speeds of its training split (min, max, read here from the
+    file and split.npz); a record outside them gets one warning line on stderr (past the trained
+    speeds no method sizes or places a crack, docs/classifier.md) and the verdict, exit 0."""
+    import json
+
+    import torch
+
+    ckpt = torch.load(model, weights_only=True)
+    train_rows = np.load(model.parent / "split.npz")["train"]
+    with h5py.File(learnable, "r") as f:
+        reported = f["params/rpm_measured"][:][train_rows]
+    assert ckpt["training_rpm"] == [float(reported.min()), float(reported.max())]
+    sig, rpm, _ = stored_signal(learnable)
+    npz = write_npz(tmp_path / "rec.npz", sig, sig.shape[1] * rpm / 120.0)
+    inside = ckpt["training_rpm"][0] <= rpm <= ckpt["training_rpm"][1]
+    assert main(["diagnose", "--model", str(model), "--signal", str(npz), "--rpm", str(rpm), "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["training_rpm_range"] == ckpt["training_rpm"] and out["outside_training_speeds"] is (not inside)
+    assert ("warning" in captured.err) is (not inside)
+    # The same record against a copy of the model whose training speeds exclude it.
+    narrow = tmp_path / "narrow.pt"
+    torch.save({**ckpt, "training_rpm": [rpm + 100.0, rpm + 200.0]}, narrow)
+    assert main(["diagnose", "--model", str(narrow), "--signal", str(npz), "--rpm", str(rpm)]) == 0
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert "crack probability" in captured.out
+    assert err.count("\n") == 0 and "outside the speeds this model was trained on" in err and f"{rpm + 100:.0f}" in err
+    # A checkpoint written before the range was stored: no range, no warning.
+    old = tmp_path / "old.pt"
+    torch.save({k: v for k, v in ckpt.items() if k != "training_rpm"}, old)
+    assert main(["diagnose", "--model", str(old), "--signal", str(npz), "--rpm", str(rpm), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["outside_training_speeds"] is None and captured.err == ""
