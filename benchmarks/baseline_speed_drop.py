@@ -49,6 +49,10 @@ def auc10(p: dict, method: str, rows: np.ndarray) -> float:
     return auc_subset(p["cracked"][rows], p["depth"][rows], p[method][rows], 0.10)
 
 
+def fmt(value, scale: float, unit: str = "") -> str:
+    return "—" if value is None else f"{value * scale:.1f}{unit}"
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("eval_random", type=Path)
@@ -60,6 +64,9 @@ def main():
     if spd["rpm"].min() <= args.rpm_max_train:
         raise SystemExit(f"baseline_speed_drop: {args.eval_speed} holds test samples at or below "
                          f"{args.rpm_max_train:.0f} rpm: not a speed-split run's own test split")
+    if rnd["rpm"].min() > args.rpm_max_train:
+        raise SystemExit(f"baseline_speed_drop: {args.eval_random} holds no test sample at or below "
+                         f"{args.rpm_max_train:.0f} rpm: not a random-split run's own test split")
     metrics = [json.loads((d / "metrics.json").read_text()) for d in (args.eval_random, args.eval_speed)]
     all_r, high_r = np.arange(rnd["rpm"].size), np.flatnonzero(rnd["rpm"] > args.rpm_max_train)
     all_s = np.arange(spd["rpm"].size)
@@ -80,7 +87,6 @@ def main():
             (l1, u1), (l2, u2) = np.quantile(d1, [0.025, 0.975]), np.quantile(d2, [0.025, 0.975])
             line += f" [{l1:+.3f}, {u1:+.3f}] [{l2:+.3f}, {u2:+.3f}]"
         mr, ms = (mt["model"] if m == "model" else mt["baselines"][m] for mt in metrics)
-        fmt = lambda v, scale, unit="": "—" if v is None else f"{v * scale:.1f}{unit}"
         line += (f"   {fmt(mr['depth_mae_pct'], 1)} → {fmt(ms['depth_mae_pct'], 1)}"
                  f"   {fmt(mr['location_top1_depth_ge_20pct'], 100, '%')} → {fmt(ms['location_top1_depth_ge_20pct'], 100, '%')}")
         print(line)
