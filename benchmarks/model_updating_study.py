@@ -12,11 +12,23 @@ explained the engine; a cracked one should keep the crack's excess. Misfiring cy
 outside the fitted model.
 
     OMP_NUM_THREADS=1 python benchmarks/model_updating_study.py [--records 24] [--workers 2]   # 5 min
+    OMP_NUM_THREADS=1 python benchmarks/model_updating_study.py --config data/configs/realistic_union_intact_snr30.toml \
+        --start nearest --library runs/union_intact.h5 [--neighbours 3]                          # 5 min
+
+``--start nearest`` is a cheap global search: the fit starts from the stored parameters of the
+``--neighbours`` healthy records of a training file (no misfire) nearest to the record in mean
+squared log-line difference among those within ±60 rpm of its reported speed (each after a
+7-point speed grid search; the best start by cost is kept), and has no prior (the start is
+already an engine of the protocol). The fit stops when no step, down to a gradient step 10⁴
+times damped, lowers the cost.
 
 Result (24 records, docs/classifier.md): the fit reaches the noise floor on only 3 of 12 healthy records; the
 others stop in local minima 10–50× above it. Where it converges, healthy records end 0.3–0.4 σ
 below their noise energy and cracked ones above it, even 2.4–2.9% cracks (+2.8, +4.2 σ): the
-route works where the fit does, and the fit needs a global search first.
+route works where the fit does, and the fit needs a global search first. From the nearest
+training records (intact union, 30 dB; "A simulator-in-the-loop detector" in docs/classifier.md):
+5 of 12 healthy fits reach the noise floor with 3 neighbours, 4 of 12 with 20; the others stop
+100–1,000 σ above it — the valleys are not found by starting from similar engines.
 """
 
 import argparse
@@ -49,8 +61,28 @@ def unpack(d, th):
                    section_factors=tuple(tuple(float(x) for x in th[16 + 3 * j:19 + 3 * j]) for j in range(4)))
 
 
-def fit_record(index: int, iterations: int = 6):
-    config = load_config(CONFIG)
+_LIBRARY = {}
+
+
+def healthy_library(path):
+    """A training file's healthy records without a misfire: (reported rpm, log lines, parameters
+    in :func:`pack`'s order), read once per process."""
+    if path not in _LIBRARY:
+        from simulate.dataset import OK, open_dataset, read
+
+        with open_dataset(path) as f:
+            rows = np.flatnonzero((read(f, "meta/status") == OK) & (read(f, "labels/crack_present") == 0)
+                                  & (read(f, "params/misfire_cylinder") == 0))
+            p = [read(f, k)[rows] for k in ("params/rpm", "params/cylinder_peak_pressure_mpa",
+                                             "params/cylinder_peak_angle_deg", "params/bearing_stiffness_factor",
+                                             "params/damping_factor", "params/dashpot_factor", "params/section_factor")]
+            theta = np.column_stack(p[:6] + [p[6].reshape(rows.size, -1)])
+            _LIBRARY[path] = (read(f, "params/rpm_measured")[rows], np.log(read(f, "spectra")[rows].astype(np.float64)), theta)
+    return _LIBRARY[path]
+
+
+def fit_record(index: int, iterations: int = 6, config_path=CONFIG, library=None, neighbours: int = 3):
+    config = load_config(config_path)
     d = draw_sample(config, index)
     n = band_lines(config.half_orders, config.max_hz, d.rpm, config.min_half_orders)
     s = simulate_sample(config, d)
@@ -69,25 +101,35 @@ def fit_record(index: int, iterations: int = 6):
     nominal[5:9] = config.engine.peak_pressure_angle_deg
     nominal[9:] = 1.0
 
+    prior = 1.0 if library is None else 0.0  # a start from a training engine needs no pull to the nominal one
+
     def cost(th, a):
         r = ((obs - a) / sigma).ravel()
-        return float(r @ r + np.sum(((th - nominal) / SCALE) ** 2)), r
+        return float(r @ r + prior * np.sum(((th - nominal) / SCALE) ** 2)), r
 
+    if library is None:
+        starts, grid = [nominal], np.linspace(-0.006, 0.006, 13)
+    else:  # the nearest healthy training records by log-line distance, at a near speed
+        lib_rpm, lib_log, lib_theta = healthy_library(library)
+        near = np.flatnonzero(np.abs(lib_rpm - d.rpm_measured) < 60)
+        dist = np.nanmean((lib_log[near][:, :, :n] - np.log(obs)[None]) ** 2, axis=(1, 2))
+        starts, grid = [lib_theta[j] for j in near[np.argsort(dist)[:neighbours]]], np.linspace(-0.006, 0.006, 7)
     best = None
-    for f in np.linspace(-0.006, 0.006, 13):  # speed first: the cost is many-valleyed in it
-        th = nominal.copy()
-        th[0] = d.rpm_measured * (1 + f)
-        a = lines(th)
-        c, r = cost(th, a)
-        if best is None or c < best[0]:
-            best = (c, th, a, r)
+    for start in starts:
+        for f in grid:  # speed first: the cost is many-valleyed in it
+            th = start.copy()
+            th[0] = d.rpm_measured * (1 + f)
+            a = lines(th)
+            c, r = cost(th, a)
+            if best is None or c < best[0]:
+                best = (c, th, a, r)
     c, th, a, r = best
     lam = 1e-2
     for _ in range(iterations):
         jac = np.array([((lines(th + np.eye(th.size)[i] * STEP[i]) - a) / sigma).ravel() / STEP[i]
                         for i in range(th.size)]).T * SCALE
-        g = jac.T @ r - (th - nominal) / SCALE
-        h = jac.T @ jac + np.eye(th.size)
+        g = jac.T @ r - prior * (th - nominal) / SCALE
+        h = jac.T @ jac + (prior if library is None else 1e-6) * np.eye(th.size)
         while lam < 1e4:
             step = np.linalg.solve(h + lam * np.diag(np.diag(h)), g)
             tn = th + step * SCALE
@@ -103,15 +145,28 @@ def fit_record(index: int, iterations: int = 6):
     return index, d.cracked, d.depth_ratio, d.misfire_cylinder, obs.size, c, noise_cost, twin_cost
 
 
+def _job(args):
+    return fit_record(*args)
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--records", type=int, default=24, help="half healthy, half cracked below 10% (first of each)")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--config", default=str(CONFIG), help="the protocol the records are drawn from")
+    p.add_argument("--start", choices=("nominal", "nearest"), default="nominal")
+    p.add_argument("--library", help="with --start nearest: a training file of the protocol's engines")
+    p.add_argument("--neighbours", type=int, default=3)
+    p.add_argument("--iterations", type=int, default=6)
     a = p.parse_args()
-    config = load_config(CONFIG)
+    if (a.start == "nearest") != (a.library is not None):
+        p.error("--library goes with --start nearest, and only with it")
+    config = load_config(a.config)
     healthy, cracked = [], []
     for i in range(config.samples):
         d = draw_sample(config, i)
+        if a.library and d.misfire_cylinder:  # the library holds no misfiring engine to start from
+            continue
         if not d.cracked and len(healthy) < a.records // 2:
             healthy.append(i)
         elif d.cracked and d.depth_ratio < 0.10 and len(cracked) < a.records // 2:
@@ -120,12 +175,15 @@ def main():
             break
     rows = []
     with Pool(a.workers) as pool:
-        for row in pool.imap_unordered(fit_record, healthy + cracked):
+        jobs = [(i, a.iterations, a.config, a.library, a.neighbours) for i in healthy + cracked]
+        for row in pool.imap_unordered(_job, jobs):
             rows.append(row)
             print(f"  {len(rows)}/{len(healthy) + len(cracked)} records fitted", flush=True)
-    print("record  cracked  a/h    misfire  lines   fitted cost   noise energy   vs true twin   (fitted − noise)/sqrt(2N)")
-    for i, c, depth, mis, n, fc, nc, tc in rows:
-        print(f"{i:6d}  {str(c):7s}  {depth:.3f}  {mis:7d}  {n:5d}   {fc:11.0f}   {nc:12.0f}   {tc:12.0f}   {(fc - nc) / np.sqrt(2 * n):+9.1f}")
+    print("record  cracked  a/h    misfire  lines   fitted cost   noise energy   vs true twin   (fitted − noise)/sqrt(2N)"
+          "   (twin − noise)/sqrt(2N)")
+    for i, c, depth, mis, n, fc, nc, tc in sorted(rows, key=lambda r: (r[1], r[0])):
+        print(f"{i:6d}  {str(c):7s}  {depth:.3f}  {mis:7d}  {n:5d}   {fc:11.0f}   {nc:12.0f}   {tc:12.0f}   {(fc - nc) / np.sqrt(2 * n):+9.1f}"
+              f"   {(tc - nc) / np.sqrt(2 * n):+9.1f}")
     h = np.array([(fc - nc) / np.sqrt(2 * n) for _, c, _, mis, n, fc, nc, tc in rows if not c and not mis])
     k = np.array([(fc - nc) / np.sqrt(2 * n) for _, c, _, mis, n, fc, nc, tc in rows if c and not mis])
     print(f"healthy records (no misfire) whose fit reached their noise energy (excess < 3): {(h < 3).sum()} of {h.size}; "
