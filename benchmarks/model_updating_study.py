@@ -28,7 +28,7 @@ below their noise energy and cracked ones above it, even 2.4–2.9% cracks (+2.8
 route works where the fit does, and the fit needs a global search first. From the nearest
 training records (intact union, 30 dB; "A simulator-in-the-loop detector" in docs/classifier.md):
 5 of 12 healthy fits reach the noise floor with 3 neighbours, 4 of 12 with 20; the others stop
-100–1,000 σ above it — the valleys are not found by starting from similar engines.
+200–1,300 σ above it — the valleys are not found by starting from similar engines.
 """
 
 import argparse

@@ -18,9 +18,9 @@ crack: noise_limit.py's oracle), and prints
   classifier sees them; lines outside any of their bands are left out), and ‖z‖ over all lines.
 
     OMP_NUM_THREADS=1 python benchmarks/signature_scale.py [--config data/configs/realistic_union_intact_snr30.toml]
-        [--data runs/union_intact.h5] [--draws 1200] [--min-depth 0.05] [--max-depth 0.10] [--workers 2]
+        [--data runs/union_intact.h5] [--draws 300] [--min-depth 0.05] [--max-depth 0.10] [--workers 2]
 
-Result (docs/classifier.md, "Paired healthy twins"; the 23 cracks of 5–10% among the first 300
+Result (docs/classifier.md, "Shallow cracks: a generalisation gap"; the 23 cracks of 5–10% among the first 300
 draws, 15 s): median d′ 44, ρ₅₀ 25%, 0.3% of d′² on lines changed by less than 1%, the top
 lines' per-line SNR 27 (5–57), z₅₀ 0.38 engine-spread standard deviations, z_max 3.0 (1.3–5.7),
 ‖z‖ 11 (a healthy engine's own deviation from its neighbours' mean is √lines ≈ 38–60 by
