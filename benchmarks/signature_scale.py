@@ -77,8 +77,8 @@ def main():
     config = load_config(a.config)
     if not np.isfinite(draw_sample(config, 0).snr_db):
         raise SystemExit(f"{a.config}: draws no noise; d′ is in units of the noise")
-    jobs = [(a.config, i) for i in range(min(a.draws, config.samples))
-            if (lambda d: d.cracked and a.min_depth <= d.depth_ratio < a.max_depth)(draw_sample(config, i))]
+    draws = (draw_sample(config, i) for i in range(min(a.draws, config.samples)))
+    jobs = [(a.config, d.index) for d in draws if d.cracked and a.min_depth <= d.depth_ratio < a.max_depth]
     with Pool(a.workers) as pool:
         rows = pool.map(_job, jobs)
     with open_dataset(a.data) as f:
