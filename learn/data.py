@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from simulate.dataset import OK, open_dataset, read
+from simulate.errors import InputError
 
 LOG_FLOOR = 1e-12  # relative to the channel's largest line: only noise-free paper data reaches it
 
@@ -268,6 +269,23 @@ def split_indices(table: Table, seed: int, fractions=(0.7, 0.15, 0.15), rpm_max_
         parts[1].append(group[n_train:n_train + n_val])
         parts[2].append(group[n_train + n_val:])
     return tuple(np.sort(np.concatenate(p)) for p in parts)
+
+
+def thin_webs(table: Table, train: np.ndarray, elements: tuple[int, ...], keep: float, seed: int) -> np.ndarray:
+    """The training positions ``train`` with only a seeded share ``keep`` of its cracked samples at the
+    crack elements ``elements`` left; every other sample stays (a learning curve for some webs with
+    the rest of the training data held fixed: docs/classifier.md, "Depth at the end webs")."""
+    web_index = {int(e): i for i, e in enumerate(table.web_elements)}
+    unknown = [e for e in elements if e not in web_index]
+    if unknown:
+        raise InputError(f"thin_webs = {list(elements)}: element {unknown[0]} is not one of this dataset's crack "
+                         f"webs {[int(e) for e in table.web_elements]}")
+    if not 0.0 < keep <= 1.0:
+        raise InputError(f"thin_keep = {keep}: must be in (0, 1]")
+    train = np.asarray(train)
+    at = train[table.cracked[train] & np.isin(table.web[train], [web_index[e] for e in elements])]
+    dropped = np.random.default_rng([seed, 3]).permutation(at)[int(round(keep * at.size)):]
+    return np.setdiff1d(train, dropped)
 
 
 class SpectraDataset(torch.utils.data.Dataset):

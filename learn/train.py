@@ -39,7 +39,7 @@ from simulate.healthy_table import load_table
 from simulate.tomlread import Table as TomlTable, read_toml
 
 from .data import (Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
-                   read_table, split_indices)
+                   read_table, split_indices, thin_webs)
 from .model import CrackNet, ModelConfig, pinball
 
 CHECKPOINT_FORMAT = "crankcrack.model"
@@ -73,6 +73,8 @@ class TrainConfig:
     healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
     noise_augmentation: float = 0.0  # per epoch, this share of the training samples re-measured at a lower SNR (learn.data.lower_snr)
     linear_presence: bool = False  # learn.model.ModelConfig.linear_presence: a linear path beside the network for presence
+    thin_webs: tuple[int, ...] = ()  # studies: of the cracked training samples at these crack elements ...
+    thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -96,6 +98,13 @@ def load_train_config(path, **overrides) -> TrainConfig:
             values["rpm_max_train"] = t.number("rpm_max_train", positive=True)
         if t.has("train_samples"):
             values["train_samples"] = t.integer("train_samples", minimum=1)
+        if t.has("thin_webs"):
+            webs = t.raw("thin_webs", kind="a list of crack element numbers")
+            if not (isinstance(webs, list) and webs and all(isinstance(w, int) and not isinstance(w, bool) for w in webs)):
+                raise t.fail("thin_webs", "must be a list of crack element numbers, e.g. [5, 34]")
+            values["thin_webs"] = tuple(webs)
+        if t.has("thin_keep"):
+            values["thin_keep"] = t.number("thin_keep", positive=True)
         if t.has("healthy_table"):  # relative to the config file, as dataset configs name their files
             values["healthy_table"] = str((Path(path).parent / t.text("healthy_table")).resolve())
         t.done()
@@ -107,6 +116,10 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: absolute_levels = false with relative_levels = false and no healthy_table: no input left")
     if not 0 <= cfg.noise_augmentation <= 1:
         raise InputError(f"{path}: noise_augmentation = {cfg.noise_augmentation}: must be in [0, 1]")
+    if not 0 < cfg.thin_keep <= 1:
+        raise InputError(f"{path}: thin_keep = {cfg.thin_keep}: must be in (0, 1]")
+    if cfg.thin_keep < 1 and not cfg.thin_webs:
+        raise InputError(f"{path}: thin_keep = {cfg.thin_keep} without thin_webs: name the webs to thin")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
     return cfg
@@ -177,6 +190,8 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     tr, va, te = split_indices(table, cfg.seed, cfg.fractions, cfg.rpm_max_train)
     if cfg.train_samples is not None and cfg.train_samples < tr.size:
         tr = np.sort(np.random.default_rng([cfg.seed, 1]).permutation(tr)[:cfg.train_samples])
+    if cfg.thin_webs:
+        tr = thin_webs(table, tr, cfg.thin_webs, cfg.thin_keep, cfg.seed)
     if tr.size == 0 or va.size == 0:
         raise InputError(f"{data}: the split leaves no training or validation samples")
     healthy = None

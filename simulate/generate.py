@@ -263,15 +263,26 @@ def _reuse_unfinished(prior: Path, config: DatasetConfig, journal: Path, todo: l
 
     The journal holds every chunk that run finished, each written atomically; its identity file
     is the digest of the config text and sample count, which must be this config's text at its
-    own ``samples`` (a prefix of the full run: e.g. ``--samples 20000`` from a 25,000-sample run
-    still going). As for a complete file, one chunk is simulated again and must match bit for bit.
+    own ``samples`` or at the sample count the unfinished file names (a ``--samples N`` run: e.g.
+    ``--samples 25000`` from a ``--samples 50000`` run still going, or stopped). Sample i does not
+    depend on the sample count, so any chunk of full length in both runs is the same chunk. As for
+    a complete file, one chunk is simulated again and must match bit for bit.
     """
     import tomllib
 
+    import h5py
+
     prior_journal = journal_path(prior)
     found = (prior_journal / _JOURNAL_ID).read_text() if (prior_journal / _JOURNAL_ID).is_file() else ""
-    full = dataclasses.replace(config, samples=int(tomllib.loads(config.text)["samples"]))
-    if found != f"{full.digest} signals={int(store_signals)}\n":
+    counts = {int(tomllib.loads(config.text)["samples"])}
+    try:  # the unfinished file's own count; only a hint: the journal's identity must confirm it
+        with h5py.File(prior, "r") as f:
+            counts.add(int(f.attrs["n_samples"]))
+    except (OSError, KeyError, TypeError, ValueError):
+        pass
+    full = next((c for c in (dataclasses.replace(config, samples=n) for n in sorted(counts))
+                 if found == f"{c.digest} signals={int(store_signals)}\n"), None)
+    if full is None:
         raise InputError(f"--reuse {prior}: its unfinished run ({prior_journal}) is of another config, sample "
                          "count or --store-signals setting; it cannot be reused")
     held = _journal_chunks(prior_journal, full)

@@ -99,3 +99,32 @@ def test_raise_line_noise_gives_each_channel_the_rice_law_of_its_total_noise():
         s = np.sqrt((rms[c] ** 2 + extra[c] ** 2) / 2)
         assert stats.kstest(raised[:, c], stats.rice(amplitude / s, scale=s).cdf).pvalue > 0.01
     assert np.allclose(raised[:, 1], stored[:, 1], rtol=1e-6)  # no extra noise: the record as stored
+
+
+def test_thin_webs_drops_only_a_seeded_share_of_the_named_webs_cracked_training_samples():
+    from types import SimpleNamespace
+
+    from learn.data import thin_webs
+    from simulate.errors import InputError
+
+    rng = np.random.default_rng(0)
+    n = 400
+    cracked = rng.random(n) < 0.7
+    web = np.where(cracked, rng.integers(0, 8, n), -1)
+    table = SimpleNamespace(web_elements=(5, 7, 14, 16, 23, 25, 32, 34), cracked=cracked, web=web)
+    train = np.sort(rng.permutation(n)[:280])
+    at_end = train[cracked[train] & np.isin(web[train], [0, 7])]  # elements 5 and 34
+    kept = thin_webs(table, train, (5, 34), 0.5, seed=1)
+    assert set(kept) <= set(train)
+    dropped = np.setdiff1d(train, kept)
+    assert set(dropped) <= set(at_end)  # nothing else is touched: healthy, other webs
+    assert at_end.size - dropped.size == round(0.5 * at_end.size)
+    assert np.array_equal(kept, thin_webs(table, train, (5, 34), 0.5, seed=1))  # seeded
+    assert not np.array_equal(kept, thin_webs(table, train, (5, 34), 0.5, seed=2))
+    assert np.array_equal(thin_webs(table, train, (5, 34), 1.0, seed=1), train)
+    # a smaller share keeps a subset of a larger one's: the points of one curve are nested
+    assert set(thin_webs(table, train, (5, 34), 0.25, seed=1)) <= set(kept)
+    with pytest.raises(InputError, match=r"thin_webs = \[5, 6\]: element 6 is not one of"):
+        thin_webs(table, train, (5, 6), 0.5, seed=1)
+    with pytest.raises(InputError, match="thin_keep = 0.0"):
+        thin_webs(table, train, (5,), 0.0, seed=1)

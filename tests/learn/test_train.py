@@ -471,3 +471,29 @@ def test_noise_augmentation_is_seeded_changes_training_and_needs_noisy_data(lear
     assert not all(torch.equal(weights[0][k], weights[2][k]) for k in weights[0])
     with pytest.raises(InputError, match="noise_augmentation > 0 needs noisy samples"):
         train(learnable, tmp_path / "clean", cfg, progress=False)
+
+
+def test_thin_webs_config_loads_refuses_bad_values_and_thins_the_training_split_only(learnable, tmp_path):
+    from learn.train import load_train_config
+
+    cfg = tmp_path / "thin.toml"
+    cfg.write_text("thin_webs = [5, 34]\nthin_keep = 0.5\n")
+    assert load_train_config(cfg) == TrainConfig(thin_webs=(5, 34), thin_keep=0.5)
+    for text, message in (("thin_webs = 5\n", "thin_webs.*must be a list of crack element numbers"),
+                          ("thin_webs = [5]\nthin_keep = 1.5\n", "thin_keep = 1.5: must be in"),
+                          ("thin_keep = 0.5\n", "thin_keep = 0.5 without thin_webs"),
+                          ("thin_web = [5]\n", "thin_web")):
+        cfg.write_text(text)
+        with pytest.raises(InputError, match=message):
+            load_train_config(cfg)
+    t = read_table(learnable)
+    webs = [int(e) for e in t.web_elements]
+    summary = train(learnable, tmp_path / "thin", dataclasses.replace(TINY, epochs=1, thin_webs=tuple(webs[:2]), thin_keep=0.5),
+                    progress=False)
+    full = split_indices(t, TINY.seed)
+    split = np.load(tmp_path / "thin" / "split.npz")
+    assert np.array_equal(split["validation"], t.index[full[1]]) and np.array_equal(split["test"], t.index[full[2]])
+    at = full[0][t.cracked[full[0]] & np.isin(t.web[full[0]], [0, 1])]
+    assert summary["train"] == full[0].size - (at.size - round(0.5 * at.size)) < full[0].size
+    with pytest.raises(InputError, match="thin_webs = \\[999\\]"):
+        train(learnable, tmp_path / "bad", dataclasses.replace(TINY, epochs=1, thin_webs=(999,)), progress=False)

@@ -319,6 +319,21 @@ def test_reuse_takes_the_chunks_of_an_unfinished_run(serial_run, tmp_path, capsy
     err = capsys.readouterr().err.strip()
     assert "its unfinished run" in err and "\n" not in err and not (tmp_path / "x.h5").exists()
     assert not journal_path(tmp_path / "x.h5").exists()  # a refused --reuse leaves no journal behind
+    # ... unless the unfinished file says that is its sample count (a --samples run stopped before
+    # the end): its journal's identity confirms it, and its chunks of full length are the same chunks
+    with h5py.File(running, "w") as f:
+        f.attrs["n_samples"] = 4
+    simulated.clear()
+    assert main(["generate", str(SMOKE), "--samples", "8", "--out", str(tmp_path / "y.h5"), "--reuse",
+                 str(running), "--workers", "1", "--quiet"]) == 0
+    assert simulated == [0, 1]  # chunk 0 (its one chunk) again as the check; chunk 1 was never in it
+    assert_identical(contents(tmp_path / "y.h5"), {key: value[:8] for key, value in full.items()})
+    with h5py.File(running, "w") as f:  # a count the journal's identity does not confirm is no help
+        f.attrs["n_samples"] = 12
+    (journal / gen._JOURNAL_ID).write_text(f"{dataclasses.replace(config, samples=5).digest} signals=0\n")
+    assert main(["generate", str(SMOKE), "--samples", "8", "--out", str(tmp_path / "z.h5"), "--reuse",
+                 str(running), "--quiet"]) == 2
+    assert "its unfinished run" in capsys.readouterr().err
 
 
 def test_reuse_refuses_a_file_of_another_protocol_or_other_code(serial_run, tmp_path, capsys, monkeypatch):
