@@ -41,21 +41,21 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET_MAE = 2.5  # points of a/h × 100, issue 7's acceptance
 
 
-def web_errors(model_path, webs: tuple[int, ...]) -> dict:
-    """Validation-split figures of one run, for the named webs and for the others."""
+def web_errors(model_path, index: list[int]) -> dict:
+    """Validation-split figures of one run, for the webs at positions ``index`` and for the others."""
     from model_metrics import model_scores
 
-    s, t, elements = model_scores(model_path, None, "validation")
+    s, t, _ = model_scores(model_path, None, "validation")
     m = s.metrics(t, np.random.default_rng(1), 50)
-    index = [list(elements).index(w) for w in webs]
     c, a = t["cracked"], t["depth"]
     named = c & np.isin(t["web"], index)
     other = c & ~named
-    err = 100.0 * np.abs(s.depth - a)
+    signed = 100.0 * (s.depth - a)
+    err = np.abs(signed)
     deep = a >= 0.2
     return {"mae": m["depth_mae_pct"], "a90": m["pod_a90_95_pct"], "auc10": m["presence_auc_depth_ge_10pct"],
             "mae_named": float(err[named].mean()), "mae_named_deep": float(err[named & deep].mean()),
-            "bias_named_deep": float((100.0 * (s.depth - a))[named & deep].mean()),
+            "bias_named_deep": float(signed[named & deep].mean()),
             "mae_other": float(err[other].mean()), "n_named": int(named.sum()), "n_other": int(other.sum()),
             "loc_named_deep": float((s.location[named & deep] == t["web"][named & deep]).mean()),
             "loc_other_deep": float((s.location[other & deep] == t["web"][other & deep]).mean())}
@@ -74,6 +74,10 @@ def main():
     shares = [float(x) for x in args.shares.split(",")]
     base = load_train_config(args.config)
     table = read_table(args.data)
+    unknown = [w for w in webs if w not in table.web_elements]
+    if unknown:
+        ap.error(f"--webs: element {unknown[0]} is not one of {args.data}'s crack webs {list(table.web_elements)}")
+    index = [list(table.web_elements).index(w) for w in webs]
     rows = []
     full_train = split_indices(table, base.seed, base.fractions, base.rpm_max_train)[0].size
     print(f"{'the whole training split' if args.all else f'webs {list(webs)}'} thinned; validation split of "
@@ -88,9 +92,8 @@ def main():
                    dataclasses.replace(base, thin_webs=webs, thin_keep=share))
             summary = train(args.data, run, cfg, progress=False)
             tr = np.searchsorted(table.index, np.load(run / "split.npz")["train"])
-            index = [list(table.web_elements).index(w) for w in webs]
             n_named = int((table.cracked[tr] & np.isin(table.web[tr], index)).sum())
-            e = web_errors(run / "model.pt", webs)
+            e = web_errors(run / "model.pt", index)
             rows.append((n_named, e))
             a90 = "  none" if e["a90"] is None else f"{e['a90']:5.1f}%"  # None: 90% POD never reached
             print(f"{share:5.2f}  {summary['train']:7d}  {n_named:15d}  {e['auc10']:.4f}  {a90}  "
