@@ -39,6 +39,8 @@ from learn.train import load_train_config, train
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_MAE = 2.5  # points of a/h × 100, issue 7's acceptance
+TARGET_A90 = 8.0  # % a/h, issue 7's acceptance
+LABELS = {"mae": "MAE all", "mae_other": "MAE others", "a90": "a90/95"}
 
 
 def web_errors(model_path, index: list[int]) -> dict:
@@ -94,7 +96,7 @@ def main():
             tr = np.searchsorted(table.index, np.load(run / "split.npz")["train"])
             n_named = int((table.cracked[tr] & np.isin(table.web[tr], index)).sum())
             e = web_errors(run / "model.pt", index)
-            rows.append((n_named, e))
+            rows.append((n_named, e, summary["train"]))
             a90 = "  none" if e["a90"] is None else f"{e['a90']:5.1f}%"  # None: 90% POD never reached
             print(f"{share:5.2f}  {summary['train']:7d}  {n_named:15d}  {e['auc10']:.4f}  {a90}  "
                   f"{e['mae']:7.2f}  {e['mae_named']:8.2f} ({e['mae_named_deep']:.2f}, {e['bias_named_deep']:+.2f})"
@@ -106,7 +108,17 @@ def main():
     y = np.array([r[1]["mae_named"] for r in rows])
     b, a = np.polyfit(np.log(n), np.log(y), 1)
     print(f"fit: MAE at webs {list(webs)} ≈ {np.exp(a):.3g} · n^{b:.3f} (n: their cracked training samples)")
-    if args.all:  # the other webs thin too: no "others held" projection
+    if args.all:  # the other webs thin too: no "others held" projection, but the whole split's curve
+        n_train = np.array([r[2] for r in rows], float)
+        for key, target, unit in (("mae", TARGET_MAE, " points"), ("mae_other", TARGET_MAE, " points"),
+                                  ("a90", TARGET_A90, "%")):
+            y = np.array([np.nan if r[1][key] is None else r[1][key] for r in rows])
+            if not np.all(np.isfinite(y)):
+                continue
+            b, a = np.polyfit(np.log(n_train), np.log(y), 1)
+            need = f"≈ {np.exp((np.log(target) - a) / b):,.0f} training simulations" if b < 0 else "no fall with n"
+            print(f"fit: {LABELS[key]} ≈ {np.exp(a):.3g} · n_train^{b:.3f}; {target:g}{unit} would need {need} "
+                  "if the trend held")
         return
     full = rows[int(np.argmax(n))][1]
     # The overall MAE is the count-weighted mean of the two groups' errors on the validation split.
