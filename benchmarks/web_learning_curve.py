@@ -14,7 +14,10 @@ trend held and the other webs stayed where they are.
 
 --all: the control — thin the whole training split to each share (`TrainConfig.train_samples`,
 the learning curve's subsets) instead of the named webs alone, with the same figures: at an
-equal number of the named webs' samples, does the rest of the data help them?
+equal number of the named webs' samples, does the rest of the data help them? With three shares
+or more it also fits the whole split's learning curve (overall depth MAE, the other webs' MAE and
+a90/95 as power laws of the training simulations) and prints what each target would need — the
+curve of `learning_curve.py`, on the validation split, to test at sizes beyond the 25k file.
 
 Result (docs/classifier.md, "Depth at the end webs"; intact union 25k file, shipped config, 38
 min for both commands): webs 5 and 34 MAE 6.26 / 8.19 / 8.94 points with 3,121 / 1,560 / 780 of

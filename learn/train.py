@@ -36,6 +36,7 @@ from torch import nn
 
 from simulate.errors import InputError
 from simulate.healthy_table import load_table
+from simulate.numerics import numerics_report, unpinned_kernels
 from simulate.tomlread import Table as TomlTable, read_toml
 
 from .data import (Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
@@ -183,6 +184,9 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     started = time.perf_counter()
+    unpinned = unpinned_kernels()
+    if unpinned and progress:
+        print(f"warning: {unpinned}", file=sys.stderr, flush=True)
     table = read_table(data)
     if len(table) < 20 or table.cracked.sum() < 5 or (~table.cracked).sum() < 5:
         raise InputError(f"{data}: too few usable samples to train ({len(table)} ok, "
@@ -288,6 +292,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "healthy_table": None if healthy is None else {"path": str(Path(cfg.healthy_table).resolve()),
                                                        "sha256": healthy.sha256},
         "best_epoch": best_epoch, "history": history,
+        "numerics": numerics_report(),  # the libraries and kernels that made these weights
         # The reported speeds it learned from: past them no method sizes or places a crack
         # (docs/classifier.md, "Every method past the trained speeds"), so diagnose says so.
         "training_rpm": [float(table.rpm[tr].min()), float(table.rpm[tr].max())],

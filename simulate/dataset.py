@@ -22,6 +22,7 @@ with one line.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +30,7 @@ import h5py
 import numpy as np
 
 from .errors import InputError
+from .numerics import numerics_report
 from .protocol import DatasetConfig
 from .runfile import package_version
 from .spectra import CHANNEL_UNITS
@@ -111,6 +113,9 @@ def create(path: Path, config: DatasetConfig, store_signals: bool) -> None:
             "crankshaft_toml": Path(config.crankshaft_file).read_text(encoding="utf-8"),
             "engine_toml": Path(config.engine_file).read_text(encoding="utf-8"),
             "web_elements": np.array(config.webs, np.int16), "store_signals": store_signals,
+            # Provenance of the bits (simulate/numerics.py): the libraries and kernels of the process
+            # that wrote the file; a worker that ran other kernels says so on stderr as it runs.
+            "numerics": json.dumps(numerics_report(), sort_keys=True),
         })
         axes = f.create_group("axes")
         sample = axes.create_dataset("sample", data=np.arange(n, dtype=np.int64))

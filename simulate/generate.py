@@ -29,6 +29,7 @@ import numpy as np
 
 from .dataset import FAILED, OK, create, fields, mark_complete, signal_samples, write_chunk
 from .errors import InputError, SolverError
+from .numerics import unpinned_kernels
 from .protocol import DatasetConfig, SampleDraw, band_lines, draw_sample, sample_case
 
 JOURNAL_SUFFIX = ".journal"
@@ -133,10 +134,24 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     return out
 
 
+_UNPINNED_SAID = False
+
+
+def _say_if_unpinned() -> None:
+    """One stderr line, once per process, where this worker's kernels are not the pinned ones."""
+    global _UNPINNED_SAID
+    if not _UNPINNED_SAID:
+        _UNPINNED_SAID = True
+        message = unpinned_kernels()
+        if message:
+            print(f"warning: {message}", file=sys.stderr, flush=True)
+
+
 def simulate_chunk(config: DatasetConfig, number: int, store_signals: bool = False) -> tuple[int, dict]:
     """Every sample of chunk ``number``, stacked per dataset path (runs in a worker)."""
     from threadpoolctl import threadpool_limits
 
+    _say_if_unpinned()
     # One BLAS thread: results must not depend on the worker's thread count (bit-identity).
     with threadpool_limits(1):
         rows = [simulate_sample(config, draw_sample(config, i), store_signals) for i in config.chunk(number)]

@@ -84,6 +84,9 @@ def test_tiny_model_beats_chance_on_held_out_simulations(run, learnable):
     assert auc > 0.85, auc  # chance is 0.5; the cracks are visible above k = 40 here
     assert ckpt["dataset_schema_version"] == 1 and len(ckpt["dataset_sha256"]) == 64
     assert set(ckpt) >= {"state_dict", "model_config", "normalizer", "temperature", "depth_interval_margin"}
+    # The libraries and kernels that made the weights, as plain strings (weights_only loads them).
+    assert ckpt["numerics"]["torch"] == str(torch.__version__)
+    assert ckpt["numerics"]["torch_cpu_capability"] == str(torch.backends.cpu.get_cpu_capability())
 
 
 def test_same_data_and_seed_give_identical_weights(run, learnable, tmp_path):

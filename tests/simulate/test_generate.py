@@ -2,8 +2,10 @@
 a SIGKILL + resume; refusal of bad files; the noise model."""
 
 import dataclasses
+import json
 import math
 import os
+import platform
 import signal
 import subprocess
 import sys
@@ -71,6 +73,8 @@ def test_smoke_file_is_complete_and_self_describing(serial_run, smoke_config):
         assert f["spectra"].dims[2][0].name == "/axes/half_order"
         assert list(f["axes/half_order"][[0, -1]]) == [1, k]
         assert f.attrs["config_toml"] == SMOKE.read_text()
+        numerics = json.loads(f.attrs["numerics"])  # the bits' provenance (simulate/numerics.py)
+        assert numerics["numpy"] == np.__version__ and numerics["machine"] == platform.machine()
         assert f["params/rpm"].attrs["units"] == "rev/min"
         status = f["meta/status"][:]
         ok = status == OK

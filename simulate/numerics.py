@@ -1,0 +1,143 @@
+"""The numerical kernels, pinned: the same bits on any x86-64 CPU with AVX2 and FMA.
+
+numpy's own loops (sin, exp, sums), the BLAS and LAPACK under numpy and scipy (OpenBLAS) and the
+kernels under torch (MKL, oneDNN, torch's own) pick their instructions at start-up from the CPU they
+find: an AVX-512 machine runs other kernels than an AVX2 one, which round and add in another order,
+and a dataset or a model made on one then differs in its last bits from the same command on the
+other. On one machine a swap of kernels is enough to see it (`benchmarks/kernel_pins.py`): 8
+samples of the acceptance protocol differ by up to 1.8e-5 (relative) in their float32 spectra with
+OpenBLAS's SandyBridge kernels instead of its Haswell ones, by 4.1e-6 with numpy's loops at their
+SSE4.2 baseline instead of AVX2; the test model of tests/learn ends with other weights with torch's
+default kernels, oneDNN at SSE4.1 or MKL in another branch.
+
+So crankcrack asks every library for its AVX2 kernels (the widest set every x86-64 CPU of the last
+ten years has) before any of them loads: ``pin_kernels`` runs when ``simulate`` or ``learn`` is
+imported. Each library reads its variable once, when it loads: a program that imported numpy or
+torch before crankcrack keeps the kernels its CPU chose, and ``unpinned_kernels`` says so. A
+variable the user has set is left as it is (``OPENBLAS_CORETYPE=SkylakeX`` for speed on an AVX-512
+machine, at the price of other bits). OpenBLAS is also told its L2 size, since it blocks its
+products by it, and MKL is put in its conditional-numerical-reproducibility mode (fixed cache
+sizes, deterministic reductions): Intel promises equal results there on every Intel CPU with AVX2;
+on AMD CPUs MKL runs its automatic branch in that mode, capped at AVX2. On a CPU without AVX2, or
+where the CPU cannot be read (not Linux), nothing is pinned. Nothing here is checked across two
+machine types yet: the machines these figures come from have no AVX-512.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+
+def _numpy_avx512_names() -> str:
+    """numpy's names for its AVX-512 loops, read without importing numpy (its BLAS would load):
+    the x86-64-v4 group and its extensions since numpy 2.4, the single features before."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        major, minor = (int(p) for p in version("numpy").split(".")[:2])
+    except (PackageNotFoundError, ValueError):
+        major, minor = 0, 0
+    if (major, minor) >= (2, 4):
+        return "X86_V4 AVX512_ICL AVX512_SPR"
+    return "AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR"
+
+
+# Variable → value; each names the AVX2 kernel family of its library.
+PINS = {
+    "OPENBLAS_CORETYPE": "Haswell",  # numpy's and scipy's OpenBLAS (the whole simulation)
+    # ... blocked as on a 512 KB L2 (the machines these results come from) whatever the CPU says:
+    # OpenBLAS re-blocks the Haswell kernels on CPUs that report a 1 MB L2 (Zen 4/5; upstream
+    # OpenMathLib/OpenBLAS#6013, #6021), which changes the order of the sums.
+    "OPENBLAS_L2_SIZE": "512",
+    "NPY_DISABLE_CPU_FEATURES": _numpy_avx512_names(),  # numpy's own loops (sin, exp, sums) at AVX2
+    "MKL_ENABLE_INSTRUCTIONS": "AVX2",  # torch's BLAS: the widest instructions MKL may dispatch to
+    "MKL_CBWR": "AVX2",  # ... and its reproducible mode (Intel's "conditional numerical reproducibility")
+    "ATEN_CPU_CAPABILITY": "avx2",  # torch's own vectorised kernels
+    "ONEDNN_MAX_CPU_ISA": "AVX2",  # torch's convolutions (oneDNN)
+}
+_X86 = {"x86_64", "amd64", "i686", "x86"}
+
+
+def cpu_has_avx2(cpuinfo: str = "/proc/cpuinfo") -> bool:
+    """Whether the CPU runs AVX2 + FMA kernels (read from the kernel's CPU flags; False if unknown)."""
+    if platform.machine().lower() not in _X86:
+        return False
+    try:
+        with open(cpuinfo, encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
+                    return {"avx2", "fma"} <= flags
+    except OSError:
+        return False
+    return False
+
+
+def pin_kernels(environ=os.environ) -> dict[str, str]:
+    """Set each variable of PINS the user has not set; returns those set now (none without AVX2)."""
+    if not cpu_has_avx2():
+        return {}
+    added = {k: v for k, v in PINS.items() if k not in environ}
+    environ.update(added)
+    return added
+
+
+def blas_core() -> str | None:
+    """The kernel family numpy's BLAS runs (e.g. "Haswell"), or None where it cannot be told."""
+    from threadpoolctl import threadpool_info
+
+    for lib in threadpool_info():
+        if lib.get("user_api") == "blas":
+            return lib.get("architecture")
+    return None
+
+
+def numpy_loops() -> list[str]:
+    """The SIMD families numpy's own loops dispatch to here, beyond its baseline (e.g. ["X86_V3"])."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # numpy < 2: the same names one level up
+        try:
+            from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+        except ImportError:
+            return []
+    return [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+
+
+def unpinned_kernels() -> str | None:
+    """One line saying which loaded library runs kernels other than the pinned ones, or None."""
+    import sys
+
+    if not cpu_has_avx2():
+        return None
+    found = []
+    core = blas_core()
+    if core is not None and core.lower() != PINS["OPENBLAS_CORETYPE"].lower():
+        found.append(f"OpenBLAS runs {core} kernels")
+    avx512 = [f for f in numpy_loops() if f in PINS["NPY_DISABLE_CPU_FEATURES"].split()]
+    if avx512:
+        found.append(f"numpy runs {'/'.join(avx512)} loops")
+    if "torch" in sys.modules:
+        capability = sys.modules["torch"].backends.cpu.get_cpu_capability()
+        if capability.lower() != PINS["ATEN_CPU_CAPABILITY"]:
+            found.append(f"torch runs {capability} kernels")
+    if not found:
+        return None
+    return ("numerical kernels not pinned (" + "; ".join(dict.fromkeys(found)) + "): the results will not be "
+            "bit-identical to the same command on another CPU (simulate/numerics.py)")
+
+
+def numerics_report() -> dict:
+    """The numerical libraries and kernels in use, for a file's provenance (plain strings)."""
+    import sys
+
+    import numpy
+    import scipy
+
+    report = {"machine": platform.machine(), "numpy": str(numpy.__version__), "scipy": str(scipy.__version__),
+              "blas_core": blas_core() or "", "numpy_loops": " ".join(numpy_loops()), "kernel_env": {k: os.environ.get(k, "") for k in PINS}}
+    if "torch" in sys.modules:
+        torch = sys.modules["torch"]
+        report["torch"] = str(torch.__version__)  # a TorchVersion would not load with weights_only
+        report["torch_cpu_capability"] = str(torch.backends.cpu.get_cpu_capability())
+    return report
