@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import os
 import platform
+import sys
+
 
 def _numpy_avx512_names() -> str:
     """numpy's names for its AVX-512 loops, read without importing numpy (its BLAS would load):
@@ -45,9 +47,9 @@ def _numpy_avx512_names() -> str:
 # Variable → value; each names the AVX2 kernel family of its library.
 PINS = {
     "OPENBLAS_CORETYPE": "Haswell",  # numpy's and scipy's OpenBLAS (the whole simulation)
-    # ... blocked as on a 512 KB L2 (the machines these results come from) whatever the CPU says:
-    # OpenBLAS re-blocks the Haswell kernels on CPUs that report a 1 MB L2 (Zen 4/5; upstream
-    # OpenMathLib/OpenBLAS#6013, #6021), which changes the order of the sums.
+    # ... blocked as on a 512 KB L2 (the machines these results come from) whatever the CPU says: a
+    # precaution, since OpenBLAS sizes its blocks by the L2 it reads, and has enlarged them for AMD
+    # server CPUs even under a forced core type (upstream OpenMathLib/OpenBLAS#6027).
     "OPENBLAS_L2_SIZE": "512",
     "NPY_DISABLE_CPU_FEATURES": _numpy_avx512_names(),  # numpy's own loops (sin, exp, sums) at AVX2
     "MKL_ENABLE_INSTRUCTIONS": "AVX2",  # torch's BLAS: the widest instructions MKL may dispatch to
@@ -106,8 +108,6 @@ def numpy_loops() -> list[str]:
 
 def unpinned_kernels() -> str | None:
     """One line saying which loaded library runs kernels other than the pinned ones, or None."""
-    import sys
-
     if not cpu_has_avx2():
         return None
     found = []
@@ -123,19 +123,18 @@ def unpinned_kernels() -> str | None:
             found.append(f"torch runs {capability} kernels")
     if not found:
         return None
-    return ("numerical kernels not pinned (" + "; ".join(dict.fromkeys(found)) + "): the results will not be "
+    return ("numerical kernels not pinned (" + "; ".join(found) + "): the results will not be "
             "bit-identical to the same command on another CPU (simulate/numerics.py)")
 
 
 def numerics_report() -> dict:
     """The numerical libraries and kernels in use, for a file's provenance (plain strings)."""
-    import sys
-
     import numpy
     import scipy
 
     report = {"machine": platform.machine(), "numpy": str(numpy.__version__), "scipy": str(scipy.__version__),
-              "blas_core": blas_core() or "", "numpy_loops": " ".join(numpy_loops()), "kernel_env": {k: os.environ.get(k, "") for k in PINS}}
+              "blas_core": blas_core() or "", "numpy_loops": " ".join(numpy_loops()),
+              "kernel_env": {k: os.environ.get(k, "") for k in PINS}}
     if "torch" in sys.modules:
         torch = sys.modules["torch"]
         report["torch"] = str(torch.__version__)  # a TorchVersion would not load with weights_only
