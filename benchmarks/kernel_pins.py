@@ -12,10 +12,11 @@ own choice on this CPU, so it shows what the pins change here. Each run is a fre
 Result (2026-12-22, an AMD EPYC with AVX2 and no AVX-512, whose OpenBLAS picks Haswell kernels
 itself; 3.5 min): the 8 samples' spectra are identical pinned, unpinned and with OpenBLAS's Zen
 kernels (which are its Haswell ones), and differ by up to 1.76e-5 (relative) with its SandyBridge
-kernels, by 4.1e-6 with numpy's own loops at their SSE4.2 baseline; the tiny model's weights differ from the pinned run's in every other variant — by 4.5e-8
-unpinned and with MKL out of its reproducible mode (the one pin that changes this machine's bits),
-9.2e-7 with torch's default kernels, 7.7e-7 with oneDNN at SSE4.1, 1.8e-6 in MKL's compatible
-branch. (docs/classifier.md, "Bit-identity across machines".)
+kernels, by 4.1e-6 with numpy's own loops at their SSE4.2 baseline; the tiny model's weights
+differ from the pinned run's in every other variant — by 4.5e-8 unpinned and with MKL out of its
+reproducible mode (the one pin that changes this machine's bits), 9.2e-7 with torch's default
+kernels, 7.7e-7 with oneDNN at SSE4.1, 1.8e-6 in MKL's compatible branch (docs/classifier.md,
+"Bit-identity across machines").
 """
 
 import argparse
@@ -32,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 from simulate.numerics import PINS  # noqa: E402
 
 GENERATE = """
-import sys, json, numpy as np, h5py
+import sys, json
 sys.path.insert(0, {root!r})
 from simulate.generate import generate
 from simulate.protocol import load_config
@@ -45,7 +46,7 @@ print(json.dumps({{"core": blas_core()}}))
 """
 
 TRAIN = """
-import sys, json, hashlib, numpy as np, torch
+import sys, json, torch
 sys.path.insert(0, {root!r})
 from pathlib import Path
 from tests.learn.conftest import TINY, learnable_config
