@@ -33,6 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import learn  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does; simulate/numerics.py)
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # model_metrics, a sibling study
