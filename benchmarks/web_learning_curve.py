@@ -23,7 +23,9 @@ Result (docs/classifier.md, "Depth at the end webs"; intact union 25k file, ship
 min for both commands): webs 5 and 34 MAE 6.26 / 8.19 / 8.94 points with 3,121 / 1,560 / 780 of
 their cracked samples, 7.83 / 8.07 with 1,566 / 815 when the whole split is thinned (the rest of
 the data does not help them); the six inner webs 2.86 / 3.01 / 2.78 meanwhile (3.44 / 3.92
-thinned themselves): at 2.86 the inner webs alone are above the 2.5 target.
+thinned themselves): at 2.86 the inner webs alone are above the 2.5 target. On a 45k file
+(`--all --shares 1,0.5,0.25`, 40 min; "Past 25,000 engines"): MAE 4.60 / 3.95 / 3.52 and a90/95
+27.2 / 21.8 / 20.6% with 7,872 / 15,745 / 31,490 training simulations.
 """
 
 import argparse

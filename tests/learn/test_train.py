@@ -221,6 +221,8 @@ def test_shipped_training_configs_load():
         expected = dataclasses.replace(load_train_config(configs / f"{base}.toml"), threads=1, **change)
         assert load_train_config(configs / f"{study}.toml") == expected, study
     assert load_train_config(configs / "train_noise_augmentation.toml") == dataclasses.replace(default, noise_augmentation=0.5)
+    # The schedule study: the cosine decay of the learning rate run to zero, no early stop.
+    assert load_train_config(configs / "train_short_cosine.toml") == dataclasses.replace(default, epochs=20, patience=20)
 
 
 def test_linear_presence_adds_an_affine_function_of_the_whole_input_to_the_presence_logit_only():
