@@ -14,10 +14,11 @@ the 90% depth interval. Every figure is computed as `crankcrack evaluate` comput
 Without ``--data`` it scores the runs' common validation split (ECE and coverage in-sample, as
 `model_metrics.py --validation`); with it, a held-out file such as the 30 dB one.
 
-Result (docs/classifier.md, "Bit-identity across machines"): the nineteenth session's two runs of
-the shipped config on the regenerated 25k acceptance file (one with the old kernels, one pinned),
+Result (docs/classifier.md, "Past 25,000 engines"): the nineteenth session's two runs of the
+shipped config on the regenerated 25k acceptance file (one with the old kernels, one pinned),
 validation split: depth MAE 3.70 and 3.67 alone, 3.53 together; a90/95 22.8 / 22.6 → 22.6%; AUC
-a/h ≥ 10% 0.982 / 0.984 → 0.984; location 93.4 / 93.0 → 93.7%; ECE and coverage unchanged.
+a/h ≥ 10% 0.982 / 0.984 → 0.984; with the `train_short_cosine.toml` run (3.55) as a third: MAE
+3.42, a90/95 22.0%, AUC 0.985.
 """
 
 import argparse
@@ -26,10 +27,10 @@ from pathlib import Path
 
 import learn  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
-from scipy.special import expit, softmax
+from scipy.special import softmax
 
 from learn.data import Normalizer, read_features, read_table
-from learn.evaluate import Scored, _alarm_threshold
+from learn.evaluate import Scored, outputs_scored
 from learn.metrics import METRIC_KEYS
 from learn.train import checkpoint_inputs, conformal_margin, fit_temperature, load_model, predict
 
@@ -65,18 +66,15 @@ def scored(val: list[dict], test: list[dict], val_cracked, val_depth, calibratio
     """The mean of the runs' outputs, scored as `model_scored` scores one run; ``calibration`` =
     (temperature, margin) of a single run, else fitted to the mean on validation as training does."""
     def mean(outputs):
-        return (np.mean([o["presence"] for o in outputs], 0), np.mean([o["depth"] for o in outputs], 0),
-                np.mean([softmax(o["location"], axis=1) for o in outputs], 0))
+        return {"presence": np.mean([o["presence"] for o in outputs], 0),
+                "depth": np.mean([o["depth"] for o in outputs], 0),
+                "location": np.mean([softmax(o["location"], axis=1) for o in outputs], 0)}
 
-    zv, qv, _ = mean(val)
-    zt, qt, loc = mean(test)
+    mean_val, mean_test = mean(val), mean(test)
     if calibration is None:
-        c = val_cracked
-        calibration = (fit_temperature(zv, c), conformal_margin(qv[c, 0], qv[c, 2], val_depth[c]))
-    temperature, margin = calibration
-    thr = _alarm_threshold(zv[~val_cracked])
-    return Scored(zt, zt > thr, expit(zt / temperature), np.maximum(qt[:, 1], 0.0),
-                  (np.maximum(qt[:, 0] - margin, 0.0), qt[:, 2] + margin), loc.argmax(1))
+        c, q = val_cracked, mean_val["depth"]
+        calibration = (fit_temperature(mean_val["presence"], c), conformal_margin(q[c, 0], q[c, 2], val_depth[c]))
+    return outputs_scored(mean_val, mean_test, ~val_cracked, *calibration)
 
 
 def main():

@@ -75,18 +75,22 @@ CHECKPOINT_DEFAULTS = {"band_min_lines": 0}
 
 
 def model_scored(model, ckpt: dict, x_val, rpm_val, healthy_val, x_test, rpm_test) -> Scored:
-    """The model's test outputs as every metric reads them (inputs already normalised): alarm when the
-    presence logit exceeds the 1%-false-alarm level of the healthy validation samples, probability with
-    the checkpoint's temperature, depth = the median quantile, the 90% interval widened by the
-    checkpoint's split-conformal margin, location = the top-1 web."""
+    """The model's test outputs as every metric reads them (inputs already normalised)."""
+    return outputs_scored(predict(model, x_val, rpm_val), predict(model, x_test, rpm_test), healthy_val,
+                          ckpt["temperature"], ckpt["depth_interval_margin"])
+
+
+def outputs_scored(out_val: dict, out_test: dict, healthy_val, temperature: float, margin: float) -> Scored:
+    """Network outputs (presence logit, depth quantiles, location scores) as every metric reads them:
+    alarm when the presence logit exceeds the 1%-false-alarm level of the healthy validation samples,
+    probability with the ``temperature``, depth = the median quantile, the 90% interval widened by
+    the split-conformal ``margin``, location = the top-1 web."""
     from scipy.special import expit
 
-    pv, pt = predict(model, x_val, rpm_val), predict(model, x_test, rpm_test)
-    thr = _alarm_threshold(pv["presence"][healthy_val])
-    q, margin = pt["depth"], ckpt["depth_interval_margin"]
-    return Scored(pt["presence"], pt["presence"] > thr, expit(pt["presence"] / ckpt["temperature"]),
-                  np.maximum(q[:, 1], 0.0), (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin),
-                  pt["location"].argmax(1))
+    thr = _alarm_threshold(out_val["presence"][healthy_val])
+    z, q = out_test["presence"], out_test["depth"]
+    return Scored(z, z > thr, expit(z / temperature), np.maximum(q[:, 1], 0.0),
+                  (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin), out_test["location"].argmax(1))
 
 
 def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path, resamples: int = 200,
