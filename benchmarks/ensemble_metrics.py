@@ -29,10 +29,12 @@ import learn  # noqa: F401  (first: pins the numerical kernels before numpy load
 import numpy as np
 from scipy.special import softmax
 
-from learn.data import Normalizer, read_features, read_table
 from learn.evaluate import Scored, outputs_scored
 from learn.metrics import METRIC_KEYS
-from learn.train import checkpoint_inputs, conformal_margin, fit_temperature, load_model, predict
+from learn.train import conformal_margin, fit_temperature, predict
+
+sys.path.insert(0, str(Path(__file__).parent))
+from model_metrics import run_inputs  # noqa: E402  (a sibling study script: one run's inputs, loaded once)
 
 SHOWN = {"presence_auc_depth_ge_10pct": "AUC a/h≥10%", "pod_a90_95_pct": "a90/95 %", "depth_mae_pct": "depth MAE",
          "location_top1_depth_ge_20pct": "location≥20%", "ece": "ECE", "depth_interval_coverage_90": "coverage 90%"}
@@ -40,25 +42,15 @@ SHOWN = {"presence_auc_depth_ge_10pct": "AUC a/h≥10%", "pod_a90_95_pct": "a90/
 
 def run_outputs(run: Path, test_path: str | None):
     """One run's raw outputs on its validation split and on the test rows, with the split's identity."""
-    model, ckpt = load_model(run / "model.pt")
-    train = read_table(ckpt["dataset_path"])
-    split = np.load(run / "split.npz")
-    va = np.searchsorted(train.index, split["validation"])
-    inputs = checkpoint_inputs(ckpt, run / "model.pt")
-    norm = Normalizer.from_state(ckpt["normalizer"])
-    out = {"key": (ckpt["dataset_sha256"], tuple(split["validation"])),
-           "val": predict(model, *norm.apply(read_features(ckpt["dataset_path"], train.index[va], **inputs),
-                                             train.rpm[va])),
+    r = run_inputs(run / "model.pt", test_path)
+    train, va, test, rows = r["train"], r["va"], r["test"], r["rows"]
+    out = {"key": (r["ckpt"]["dataset_sha256"], tuple(r["validation"])),
+           "val": predict(r["model"], r["xv"], r["rv"]),
            "val_truth": (train.cracked[va], train.depth[va])}
-    if test_path is None:
-        test, rows, out["test"] = train, va, out["val"]
-    else:
-        test = read_table(test_path)
-        rows = np.arange(len(test.index))
-        out["test"] = predict(model, *norm.apply(read_features(test_path, test.index, **inputs), test.rpm))
+    out["test"] = out["val"] if test_path is None else predict(r["model"], r["xt"], r["rt"])
     out["truth"] = {"cracked": test.cracked[rows], "depth": test.depth[rows], "web": test.web[rows],
                     "rpm": test.rpm[rows]}
-    out["single"] = (ckpt["temperature"], ckpt["depth_interval_margin"])
+    out["single"] = (r["ckpt"]["temperature"], r["ckpt"]["depth_interval_margin"])
     return out
 
 

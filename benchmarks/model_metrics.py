@@ -35,9 +35,12 @@ BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
 SHALLOW = (0.02, 0.05, 0.08, 0.10, 0.15, 0.20)
 
 
-def model_scores(model_path, test_path=None, split="validation"):
-    """The model's scores on ``test_path`` (None: on its own ``split`` of its training file, the
-    "validation" or "training" one) and their labels."""
+def run_inputs(model_path, test_path=None, split="validation") -> dict:
+    """A training run's model and checkpoint, its validation split's normalised inputs, and the
+    normalised inputs of the rows to score: ``test_path`` whole, else the run's own ``split``
+    ("validation" or "training") of its training file. Keys: model, ckpt, train (its table), va
+    (validation positions in it), validation (the split's row ids), xv, rv, test (the scored
+    file's table), rows (positions in it), xt, rt."""
     model, ckpt = load_model(model_path)
     train_path = ckpt["dataset_path"]
     train = read_table(train_path)
@@ -55,7 +58,16 @@ def model_scores(model_path, test_path=None, split="validation"):
         test = read_table(test_path)
         rows = np.arange(len(test.index))
         xt, rt = norm.apply(read_features(test_path, test.index, **inputs), test.rpm)
-    scored = model_scored(model, ckpt, xv, rv, ~train.cracked[va], xt, rt)
+    return {"model": model, "ckpt": ckpt, "train": train, "va": va, "validation": split_rows["validation"],
+            "xv": xv, "rv": rv, "test": test, "rows": rows, "xt": xt, "rt": rt}
+
+
+def model_scores(model_path, test_path=None, split="validation"):
+    """The model's scores on ``test_path`` (None: on its own ``split`` of its training file, the
+    "validation" or "training" one) and their labels."""
+    r = run_inputs(model_path, test_path, split)
+    train, va, test, rows = r["train"], r["va"], r["test"], r["rows"]
+    scored = model_scored(r["model"], r["ckpt"], r["xv"], r["rv"], ~train.cracked[va], r["xt"], r["rt"])
     with h5py.File(test.path, "r") as f:  # switches of the analysed cycles: 0 = the crack never opened
         switches = f["meta/switches"][...][test.index[rows]]
         sample = f["axes/sample"][...][test.index[rows]]  # the protocol's draw index of each row
