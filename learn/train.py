@@ -13,6 +13,11 @@ Optional noise augmentation (``noise_augmentation``, off in the shipped config):
 of the training records is re-measured at a lower SNR with fresh noise of the generator's law
 (learn.data.lower_snr), seeded by epoch so that the same seed still gives the same weights.
 
+Optional weight averaging (``average_last = N``, off in the shipped config): the weights of the
+last N epochs of the schedule averaged (stochastic weight averaging, Izmailov et al. 2018, with
+torch.optim.swa_utils.AveragedModel); the average replaces the best single epoch only where its
+validation loss is lower. The network has no batch statistics, so the average needs no re-fit.
+
 After training, on the validation split only: a temperature for the presence logit (calibration,
 Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized quantile
 regression, Romano et al. 2019). The checkpoint holds plain tensors and numbers only — state_dict,
@@ -33,6 +38,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import nn
+from torch.optim.swa_utils import AveragedModel
 
 from simulate.errors import InputError
 from simulate.healthy_table import load_table
@@ -76,6 +82,7 @@ class TrainConfig:
     linear_presence: bool = False  # learn.model.ModelConfig.linear_presence: a linear path beside the network for presence
     thin_webs: tuple[int, ...] = ()  # studies: of the cracked training samples at these crack elements ...
     thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
+    average_last: int = 0  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -84,8 +91,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
     if path is not None:
         t = TomlTable(read_toml(path, "training config"), "", str(path))
         d = TrainConfig()
-        for key in ("epochs", "batch_size", "patience", "seed", "width", "hidden", "threads", "bottleneck"):
-            values[key] = t.integer(key, getattr(d, key), minimum=0 if key in ("seed", "bottleneck") else 1)
+        for key in ("epochs", "batch_size", "patience", "seed", "width", "hidden", "threads", "bottleneck", "average_last"):
+            values[key] = t.integer(key, getattr(d, key), minimum=0 if key in ("seed", "bottleneck", "average_last") else 1)
         for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout",
                     "weight_speed_adversary", "noise_augmentation"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
@@ -123,6 +130,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: thin_keep = {cfg.thin_keep} without thin_webs: name the webs to thin")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
+    if cfg.average_last > cfg.epochs:
+        raise InputError(f"{path}: average_last = {cfg.average_last}: must not exceed epochs = {cfg.epochs}")
     return cfg
 
 
@@ -230,6 +239,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     gen = torch.Generator().manual_seed(cfg.seed)
     tensors = [torch.from_numpy(a) for a in (x, rpm, cracked, depth)] + [torch.from_numpy(web.astype(np.int64))]
     best, best_loss, best_epoch, history, stale = None, math.inf, -1, [], 0
+    averaged, averaged_epochs = None, None  # the running mean of the last cfg.average_last epochs' weights
     for epoch in range(cfg.epochs):
         model.train()
         x_epoch = tensors[0]
@@ -254,9 +264,12 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
             total += loss.item() * b.numel()
             seen += b.numel()
         sched.step()
+        if cfg.average_last and epoch >= cfg.epochs - cfg.average_last:
+            averaged = AveragedModel(model) if averaged is None else averaged
+            averaged.update_parameters(model)
         model.eval()
+        vb = torch.from_numpy(va)
         with torch.no_grad():
-            vb = torch.from_numpy(va)
             out_v = model(*(t[vb] for t in tensors[:2]))
             val_loss, parts = _losses(out_v, *(t[vb] for t in tensors[2:]), cfg)
             if "speed" in out_v:  # how much speed the adversary still reads from the features (≈ 1: none)
@@ -274,6 +287,20 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
                   f"{'  *' if improved else ''}  {time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
         if stale >= cfg.patience:
             break
+    if averaged is not None:  # early stopping may end the run before the window: then nothing to average
+        averaged.module.eval()
+        with torch.no_grad():
+            averaged_loss = float(_losses(averaged.module(*(t[vb] for t in tensors[:2])),
+                                          *(t[vb] for t in tensors[2:]), cfg)[0])
+        first = cfg.epochs - cfg.average_last + 1
+        averaged_epochs = {"epochs": [first, len(history)], "val_loss": averaged_loss,
+                           "kept": averaged_loss < best_loss - 1e-6}
+        if progress:
+            print(f"weights averaged over epochs {first}-{len(history)}: val {averaged_loss:.4f} "
+                  f"({'kept' if averaged_epochs['kept'] else 'not kept'}; best epoch {best_epoch}: {best_loss:.4f})",
+                  file=sys.stderr, flush=True)
+        if averaged_epochs["kept"]:
+            best, best_loss = copy.deepcopy(averaged.module.state_dict()), averaged_loss
     model.load_state_dict(best)
     pv = predict(model, x[va], rpm[va])
     temperature = fit_temperature(pv["presence"], cracked[va])
@@ -291,7 +318,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "relative_levels": cfg.relative_levels, "absolute_levels": cfg.absolute_levels, "hz_step_hz": hz_step,
         "healthy_table": None if healthy is None else {"path": str(Path(cfg.healthy_table).resolve()),
                                                        "sha256": healthy.sha256},
-        "best_epoch": best_epoch, "history": history,
+        "best_epoch": best_epoch, "history": history, "averaged_epochs": averaged_epochs,
         "numerics": numerics_report(),  # the libraries and kernels that made these weights
         # The reported speeds it learned from: past them no method sizes or places a crack
         # (docs/classifier.md, "Every method past the trained speeds"), so diagnose says so.
@@ -301,7 +328,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     np.savez(out_dir / "split.npz", train=table.index[tr], validation=table.index[va], test=table.index[te])
     (out_dir / "history.json").write_text(json.dumps(history, indent=1))
     return {"model": str(out_dir / "model.pt"), "best_epoch": best_epoch, "epochs_run": len(history),
-            "val_loss": best_loss, "temperature": temperature, "depth_interval_margin": margin,
+            "val_loss": best_loss, "averaged_epochs": averaged_epochs, "temperature": temperature, "depth_interval_margin": margin,
             "train": int(tr.size), "validation": int(va.size), "test": int(te.size),
             "seconds": time.perf_counter() - started}
 

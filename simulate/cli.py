@@ -698,7 +698,10 @@ def _cmd_train(args) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"{summary['model']}: best epoch {summary['best_epoch']} of {summary['epochs_run']}, validation loss "
+        avg = summary["averaged_epochs"]
+        kept = (f"weights averaged over epochs {avg['epochs'][0]}-{avg['epochs'][1]}" if avg and avg["kept"]
+                else f"best epoch {summary['best_epoch']} of {summary['epochs_run']}")
+        print(f"{summary['model']}: {kept}, validation loss "
               f"{summary['val_loss']:.4f}; {summary['train']}/{summary['validation']}/{summary['test']} train/validation/"
               f"test simulations; {summary['seconds']:.0f} s")
     return 0

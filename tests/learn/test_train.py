@@ -502,3 +502,49 @@ def test_thin_webs_config_loads_refuses_bad_values_and_thins_the_training_split_
     assert summary["train"] == full[0].size - (at.size - round(0.5 * at.size)) < full[0].size
     with pytest.raises(InputError, match="thin_webs = \\[999\\]"):
         train(learnable, tmp_path / "bad", dataclasses.replace(TINY, epochs=1, thin_webs=(999,)), progress=False)
+
+
+def test_weight_averaging_is_the_mean_of_the_last_epochs_and_is_kept_only_where_validation_prefers_it(
+        learnable, tmp_path, monkeypatch):
+    """average_last = N: the same trajectory as without (the history's losses identical), the
+    average the arithmetic mean of the last N epochs' weights (snapshots recorded independently,
+    averaged in float64), its validation loss recorded, and the saved weights the average only
+    where that loss is below the best single epoch's; a one-epoch "average" is the last epoch."""
+    import learn.train as lt
+    from learn.train import load_train_config
+
+    snapshots = []
+
+    class Recording(lt.AveragedModel):
+        def update_parameters(self, model):
+            snapshots.append({k: v.detach().double().clone() for k, v in model.state_dict().items()})
+            super().update_parameters(model)
+
+    monkeypatch.setattr(lt, "AveragedModel", Recording)
+    cfg = dataclasses.replace(TINY, epochs=12, patience=12)  # here the average of the last 6 is kept
+    plain = train(learnable, tmp_path / "plain", cfg, progress=False)
+    assert plain["averaged_epochs"] is None and not snapshots
+    avg = train(learnable, tmp_path / "avg", dataclasses.replace(cfg, average_last=6), progress=False)
+    h0, h1 = (json.loads((tmp_path / d / "history.json").read_text()) for d in ("plain", "avg"))
+    assert h0 == h1  # averaging watches the run, it does not steer it
+    assert len(snapshots) == 6 and avg["averaged_epochs"]["epochs"] == [7, 12]
+    ckpt = torch.load(tmp_path / "avg" / "model.pt", weights_only=True)
+    mean = {k: sum(s[k] for s in snapshots) / 6 for k in snapshots[0]}
+    if avg["averaged_epochs"]["kept"]:
+        assert all(torch.allclose(ckpt["state_dict"][k].double(), mean[k], rtol=1e-6, atol=1e-7) for k in mean)
+        assert avg["val_loss"] == avg["averaged_epochs"]["val_loss"] < plain["val_loss"]
+    else:
+        plain_sd = torch.load(tmp_path / "plain" / "model.pt", weights_only=True)["state_dict"]
+        assert all(torch.equal(ckpt["state_dict"][k], plain_sd[k]) for k in plain_sd)
+        assert avg["averaged_epochs"]["val_loss"] >= plain["val_loss"] - 1e-6
+    # N = 1: the last epoch itself — the validation loss the history recorded for it, never kept.
+    snapshots.clear()
+    one = train(learnable, tmp_path / "one", dataclasses.replace(cfg, average_last=1), progress=False)
+    assert one["averaged_epochs"]["val_loss"] == pytest.approx(h0[-1]["val_loss"], rel=1e-6)
+    assert not one["averaged_epochs"]["kept"] and one["val_loss"] == plain["val_loss"]
+    toml = tmp_path / "avg.toml"
+    for text, message in (("epochs = 4\naverage_last = 5\n", "average_last = 5: must not exceed epochs = 4"),
+                          ("average_last = -1\n", "average_last")):
+        toml.write_text(text)
+        with pytest.raises(InputError, match=message):
+            load_train_config(toml)
