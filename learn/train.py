@@ -13,10 +13,15 @@ Optional noise augmentation (``noise_augmentation``, off in the shipped config):
 of the training records is re-measured at a lower SNR with fresh noise of the generator's law
 (learn.data.lower_snr), seeded by epoch so that the same seed still gives the same weights.
 
-Optional weight averaging (``average_last = N``, off in the shipped config): the weights of the
-last N epochs of the schedule averaged (stochastic weight averaging, Izmailov et al. 2018, with
-torch.optim.swa_utils.AveragedModel); the average replaces the best single epoch only where its
-validation loss is lower. The network has no batch statistics, so the average needs no re-fit.
+The schedule: the learning rate decays on a cosine to zero at the last of 20 epochs, early stopping
+after 8 epochs without a better validation loss, and the weights of the last 10 epochs averaged
+(``average_last``; stochastic weight averaging, Izmailov et al. 2018, with
+torch.optim.swa_utils.AveragedModel; every epoch in a shorter run); the average replaces the best
+single epoch only where its validation loss is lower. The network has no batch statistics, so the
+average needs no re-fit. Until 2026-12-22 the shipped config ran 60 epochs and stopped at 18–25,
+the rate still 63–93% of its start; the short schedule with the average scores depth MAE 3.53
+against 3.67 on validation and 3.33 against 3.49 on the 30 dB set, the other figures unchanged
+(docs/classifier.md, "The schedule run to its end, and its weights averaged").
 
 After training, on the validation split only: a temperature for the presence logit (calibration,
 Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized quantile
@@ -55,11 +60,11 @@ CHECKPOINT_VERSION = 1
 
 @dataclass(frozen=True)
 class TrainConfig:
-    epochs: int = 60
+    epochs: int = 20  # the cosine schedule of the learning rate reaches zero at the last epoch
     batch_size: int = 256
     learning_rate: float = 2e-3
     weight_decay: float = 1e-4
-    patience: int = 8
+    patience: int = 8  # epochs without a better validation loss before stopping
     seed: int = 0
     weight_presence: float = 1.0
     weight_depth: float = 300.0
@@ -82,7 +87,7 @@ class TrainConfig:
     linear_presence: bool = False  # learn.model.ModelConfig.linear_presence: a linear path beside the network for presence
     thin_webs: tuple[int, ...] = ()  # studies: of the cracked training samples at these crack elements ...
     thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
-    average_last: int = 0  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
+    average_last: int = 10  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -130,8 +135,6 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: thin_keep = {cfg.thin_keep} without thin_webs: name the webs to thin")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
-    if cfg.average_last > cfg.epochs:
-        raise InputError(f"{path}: average_last = {cfg.average_last}: must not exceed epochs = {cfg.epochs}")
     return cfg
 
 
@@ -292,7 +295,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         with torch.no_grad():
             averaged_loss = float(_losses(averaged.module(*(t[vb] for t in tensors[:2])),
                                           *(t[vb] for t in tensors[2:]), cfg)[0])
-        first = cfg.epochs - cfg.average_last + 1
+        first = max(cfg.epochs - cfg.average_last, 0) + 1  # a run shorter than the window averages every epoch
         averaged_epochs = {"epochs": [first, len(history)], "val_loss": averaged_loss,
                            "kept": averaged_loss < best_loss - 1e-6}
         if progress:

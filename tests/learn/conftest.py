@@ -16,7 +16,8 @@ from simulate.protocol import load_config
 ROOT = Path(__file__).resolve().parents[2]
 # A model small enough to train in seconds that still learns the learnable set (67 training
 # simulations: no bottleneck, whose projection to 8 of 16 channels costs it the margin here).
-TINY = TrainConfig(epochs=25, patience=25, batch_size=32, width=8, hidden=32, bottleneck=0, seed=3)
+# Its 25 epochs' best one is kept, without the shipped config's weight averaging (tested on its own).
+TINY = TrainConfig(epochs=25, patience=25, batch_size=32, width=8, hidden=32, bottleneck=0, seed=3, average_last=0)
 
 
 def learnable_config(tmp: Path, samples: int = 96) -> Path:

@@ -206,8 +206,12 @@ def test_shipped_training_configs_load():
     speed = load_train_config(configs / "train_speed_extrapolation.toml", epochs=3)
     assert speed.rpm_max_train == 2400.0 and speed.epochs == 3
     assert not default.use_rpm and not speed.use_rpm
+    # The studies were run on the schedule shipped until 2026-12-22 (60 epochs, early-stopped, no weight
+    # averaging): each states it, so that it still trains what its figures in docs/classifier.md came from.
+    earlier = {"epochs": 60, "average_last": 0}
     with_rpm = load_train_config(configs / "train_speed_extrapolation_with_rpm.toml")
-    assert with_rpm == dataclasses.replace(load_train_config(configs / "train_speed_extrapolation.toml"), use_rpm=True)
+    assert with_rpm == dataclasses.replace(load_train_config(configs / "train_speed_extrapolation.toml"), use_rpm=True,
+                                           **earlier)
     # The input studies (docs/classifier.md, "Speed extrapolation: what the network keys on"): each is its
     # shipped pair with one input changed, trained on one thread.
     for base, study, change in [("train_default", "train_hz_view", {"hz_view": True}),
@@ -218,11 +222,14 @@ def test_shipped_training_configs_load():
                                 ("train_speed_extrapolation", "train_speed_extrapolation_speed_adversary", {"weight_speed_adversary": 1.0}),
                                 ("train_default", "train_linear_presence", {"linear_presence": True}),
                                 ("train_speed_extrapolation", "train_speed_extrapolation_linear_presence", {"linear_presence": True})]:
-        expected = dataclasses.replace(load_train_config(configs / f"{base}.toml"), threads=1, **change)
+        expected = dataclasses.replace(load_train_config(configs / f"{base}.toml"), threads=1, **change, **earlier)
         assert load_train_config(configs / f"{study}.toml") == expected, study
-    assert load_train_config(configs / "train_noise_augmentation.toml") == dataclasses.replace(default, noise_augmentation=0.5)
-    # The schedule study: the cosine decay of the learning rate run to zero, no early stop.
-    assert load_train_config(configs / "train_short_cosine.toml") == dataclasses.replace(default, epochs=20, patience=20)
+    assert load_train_config(configs / "train_noise_augmentation.toml") == dataclasses.replace(
+        default, noise_augmentation=0.5, **earlier)
+    # The schedule study: the shipped schedule without early stop and without the average.
+    assert load_train_config(configs / "train_short_cosine.toml") == dataclasses.replace(default, patience=20, average_last=0)
+    assert (default.epochs, default.patience, default.average_last) == (20, 8, 10)
+    assert speed == dataclasses.replace(default, rpm_max_train=2400.0, epochs=3)
 
 
 def test_linear_presence_adds_an_affine_function_of_the_whole_input_to_the_presence_logit_only():
@@ -542,9 +549,11 @@ def test_weight_averaging_is_the_mean_of_the_last_epochs_and_is_kept_only_where_
     one = train(learnable, tmp_path / "one", dataclasses.replace(cfg, average_last=1), progress=False)
     assert one["averaged_epochs"]["val_loss"] == pytest.approx(h0[-1]["val_loss"], rel=1e-6)
     assert not one["averaged_epochs"]["kept"] and one["val_loss"] == plain["val_loss"]
+    # A window longer than the run (``--epochs 3`` on a config that averages 10): every epoch.
+    snapshots.clear()
+    short = train(learnable, tmp_path / "short", dataclasses.replace(cfg, epochs=3, average_last=10), progress=False)
+    assert short["averaged_epochs"]["epochs"] == [1, 3] and len(snapshots) == 3
     toml = tmp_path / "avg.toml"
-    for text, message in (("epochs = 4\naverage_last = 5\n", "average_last = 5: must not exceed epochs = 4"),
-                          ("average_last = -1\n", "average_last")):
-        toml.write_text(text)
-        with pytest.raises(InputError, match=message):
-            load_train_config(toml)
+    toml.write_text("average_last = -1\n")
+    with pytest.raises(InputError, match="average_last"):
+        load_train_config(toml)
