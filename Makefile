@@ -26,7 +26,7 @@ demo: $(STAMP)
 	@echo "== [1/7] the paper crankshaft against its Table 3 (free-free)"
 	$(CC) modes --crankshaft data/crankshafts/paper_4cyl.toml --supports free --count 8 --compare-paper
 	@echo "== [2/7] a 400-simulation realistic dataset (data/configs/demo.toml)"
-	OMP_NUM_THREADS=1 $(CC) generate data/configs/demo.toml --out runs/demo/demo.h5 --workers 2
+	OMP_NUM_THREADS=1 $(CC) generate data/configs/demo.toml --out runs/demo/demo.h5 --workers 2 --store-phases
 	@echo "== [3/7] how separable is it? (crack index and best single line, per depth band)"
 	$(PY) benchmarks/crack_separability.py runs/demo/demo.h5
 	@echo "== [4/7] training the classifier"

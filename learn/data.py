@@ -115,8 +115,36 @@ def hz_view(levels: np.ndarray, rpm: np.ndarray, hz_step: float) -> np.ndarray:
     return grid
 
 
+PHASE_INPUTS = ("none", "cross_channel", "crank_angle")
+
+
+def phase_rows(phases: np.ndarray, mode: str) -> np.ndarray:
+    """Phase inputs (n, rows, K) from the lines' phases (n, c, K) (a ``--store-phases`` file's
+    ``spectra_phase``): cos and sin of each angle, so that the wrap at ±π is no edge.
+
+    ``cross_channel``: each channel's phase against the first channel's at the same line,
+    φ_c(k) − φ_0(k), c = 1..c−1 — a time shift of the record moves every channel's line k alike, so
+    these need no crank-angle reference, only simultaneous channels. ``crank_angle``: each line's
+    phase against the cycle's start, φ_c(k) (a once-per-cycle reference mark on the engine). NaN
+    (a line outside the band) stays NaN."""
+    phases = np.asarray(phases, np.float64)
+    if mode == "cross_channel":
+        angle = phases[:, 1:] - phases[:, :1]
+    elif mode == "crank_angle":
+        angle = phases
+    else:
+        raise InputError(f"phase_inputs = {mode!r}: must be one of {', '.join(PHASE_INPUTS)}")
+    return np.concatenate([np.cos(angle), np.sin(angle)], axis=1).astype(np.float32)
+
+
+def phase_row_count(channels: int, mode: str | None) -> int:
+    """Rows of :func:`phase_rows` for ``channels`` channels (0 without phase inputs)."""
+    return {None: 0, "none": 0, "cross_channel": 2 * (channels - 1), "crank_angle": 2 * channels}[mode]
+
+
 def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=None,
-                 absolute: bool = True, hz_step: float | None = None) -> np.ndarray:
+                 absolute: bool = True, hz_step: float | None = None, phases: str | None = None,
+                 line_phases: np.ndarray | None = None) -> np.ndarray:
     """Model inputs from amplitudes (n, c, K): the log spectra (``absolute``) and, with ``relative``, the same
     lines relative to each sample-channel's mean log level over k ≤ 40 — load and sensor gain
     cancel there, so the network need not learn the scaling. With a ``table``
@@ -127,7 +155,9 @@ def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=Non
     grows with speed (inertia forces ∝ Ω²), so it tells a network the speed, which does not
     extrapolate past the trained speeds (docs/classifier.md, "Speed extrapolation"). With ``hz_step`` (Hz), last,
     the relative lines again on a fixed frequency grid (:func:`hz_view`; needs ``rpm``), which
-    learn.model.CrackNet reads with a branch of its own."""
+    learn.model.CrackNet reads with a branch of its own. With ``phases`` (a mode of
+    :func:`phase_rows`) and the lines' phases ``line_phases`` (n, c, K), the phase rows come before
+    the fixed-Hz view."""
     x = log_spectra(spectra)
     rel = x - x[..., :IN_BAND].mean(axis=-1, keepdims=True) if relative or hz_step is not None else None
     rows = [x] if absolute else []
@@ -136,28 +166,51 @@ def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=Non
     if table is not None:
         healthy, _ = table.lines(np.asarray(rpm, float), log_x=x)
         rows.append(x - healthy)
+    if phases not in (None, "none"):
+        if line_phases is None:
+            raise InputError(f"phase_inputs = {phases!r} needs the lines' phases (a --store-phases dataset)")
+        rows.append(phase_rows(line_phases, phases))
     if hz_step is not None:
         rows.append(hz_view(rel, rpm, hz_step))
     return rows[0] if len(rows) == 1 else np.concatenate(rows, axis=-2)
 
 
-def input_groups(channels: int, relative: bool, table=None, absolute: bool = True, hz_step=None) -> dict[str, range]:
+def input_groups(channels: int, relative: bool, table=None, absolute: bool = True, hz_step=None,
+                 phases: str | None = None) -> dict[str, range]:
     """The row range of each input group of :func:`model_inputs`, in its order."""
-    on = [name for name, used in (("log lines", absolute), ("relative lines", relative),
-                                  ("healthy-table residual", table is not None), ("fixed-Hz view", hz_step is not None))
-          if used]
-    return {name: range(i * channels, (i + 1) * channels) for i, name in enumerate(on)}
+    sizes = [(name, n) for name, n in (("log lines", channels if absolute else 0),
+                                       ("relative lines", channels if relative else 0),
+                                       ("healthy-table residual", channels if table is not None else 0),
+                                       ("line phases", phase_row_count(channels, phases)),
+                                       ("fixed-Hz view", channels if hz_step is not None else 0)) if n]
+    out, start = {}, 0
+    for name, n in sizes:
+        out[name] = range(start, start + n)
+        start += n
+    return out
 
 
-def input_rows(channels: int, relative: bool, table=None, absolute: bool = True, hz_step=None) -> int:
+def input_rows(channels: int, relative: bool, table=None, absolute: bool = True, hz_step=None,
+               phases: str | None = None) -> int:
     """Rows of :func:`model_inputs` for ``channels`` channels."""
-    return channels * len(input_groups(channels, relative, table, absolute, hz_step))
+    return sum(len(r) for r in input_groups(channels, relative, table, absolute, hz_step, phases).values())
+
+
+def _has_phases(f, phases: str | None) -> bool:
+    """Whether inputs need the file's ``spectra_phase``; one line if they do and it has none."""
+    if phases in (None, "none"):
+        return False
+    if "spectra_phase" not in f:
+        raise InputError(f"{f.filename}: no line phases (spectra_phase) in this dataset, but the model reads "
+                         f"phase_inputs = {phases!r}: make the file with `crankcrack generate --store-phases`")
+    return True
 
 
 def read_features(path, rows: np.ndarray, relative: bool = False, table=None, absolute: bool = True,
-                  hz_step: float | None = None) -> np.ndarray:
+                  hz_step: float | None = None, phases: str | None = None) -> np.ndarray:
     """Inputs (n, rows, K) of the given file rows (see :func:`model_inputs`; a ``table`` reads
-    each sample's reported rpm too), read in sorted order, chunk by chunk."""
+    each sample's reported rpm too, ``phases`` the stored line phases), read in sorted order,
+    chunk by chunk."""
     rows = np.asarray(rows)
     order = np.argsort(rows)
     with open_dataset(path) as f:
@@ -165,16 +218,20 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None, ab
         chunk = data.chunks[0]
         sorted_rows = rows[order]
         rpm = read(f, "params/rpm_measured") if table is not None or hz_step is not None else None
-        result = np.empty((rows.size, input_rows(data.shape[1], relative, table, absolute, hz_step), data.shape[2]),
-                          np.float32)
+        with_phases = _has_phases(f, phases)
+        result = np.empty((rows.size, input_rows(data.shape[1], relative, table, absolute, hz_step, phases),
+                           data.shape[2]), np.float32)
         start = 0
         while start < sorted_rows.size:
             block = sorted_rows[start] // chunk
             stop = np.searchsorted(sorted_rows, (block + 1) * chunk)
-            values = read(f, "spectra", slice(block * chunk, min((block + 1) * chunk, data.shape[0])))
+            part = slice(block * chunk, min((block + 1) * chunk, data.shape[0]))
+            values = read(f, "spectra", part)
             picked = sorted_rows[start:stop]
+            line_phases = read(f, "spectra_phase", part)[picked - block * chunk] if with_phases else None
             result[order[start:stop]] = model_inputs(values[picked - block * chunk], relative, table,
-                                                     None if rpm is None else rpm[picked], absolute, hz_step)
+                                                     None if rpm is None else rpm[picked], absolute, hz_step,
+                                                     phases, line_phases)
             start = stop
     return result
 
@@ -292,9 +349,10 @@ class SpectraDataset(torch.utils.data.Dataset):
     """Lazy (x, rpm, targets) items of some rows of a dataset file; the file is opened per process."""
 
     def __init__(self, table: Table, positions: np.ndarray, normalizer: Normalizer, relative: bool = False,
-                 healthy_table=None, absolute: bool = True, hz_step: float | None = None):
+                 healthy_table=None, absolute: bool = True, hz_step: float | None = None, phases: str | None = None):
         self.table, self.positions, self.normalizer = table, np.asarray(positions), normalizer
         self.relative, self.healthy_table, self.absolute, self.hz_step = relative, healthy_table, absolute, hz_step
+        self.phases = phases
         self._file = None
         self._cache = (None, None)
 
@@ -310,8 +368,10 @@ class SpectraDataset(torch.utils.data.Dataset):
             part = slice(block * chunk, (block + 1) * chunk)
             needs_rpm = self.healthy_table is not None or self.hz_step is not None
             rpm = read(self._file, "params/rpm_measured", part) if needs_rpm else None
+            line_phases = read(self._file, "spectra_phase", part) if _has_phases(self._file, self.phases) else None
             self._cache = (block, model_inputs(read(self._file, "spectra", part), self.relative,
-                                               self.healthy_table, rpm, self.absolute, self.hz_step))
+                                               self.healthy_table, rpm, self.absolute, self.hz_step,
+                                               self.phases, line_phases))
         return self._cache[1][row - block * chunk]
 
     def __getitem__(self, i):

@@ -62,10 +62,13 @@ def read_signal_file(path: str | Path) -> tuple[dict[str, np.ndarray], float]:
 
 
 def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int,
-                   band_max_hz: float | None = None, band_min_lines: int = 0) -> np.ndarray:
+                   band_max_hz: float | None = None, band_min_lines: int = 0, with_phases: bool = False,
+                   from_start: bool = False):
     """Half-order amplitudes (channels, K), k = 1..K, of whole cycles of measured signals; with
     ``band_max_hz`` (the training protocol's spectra.max_hz) the lines above it are NaN, as the
-    generator leaves them."""
+    generator leaves them. The last whole cycles are used, or with ``from_start`` the first (a
+    record that starts at cycle angle 0, for crank-angle phases). ``with_phases``: (amplitudes,
+    phases), φ(k) against the analysed segment's first sample, as a ``--store-phases`` file holds them."""
     from scipy.signal import resample
 
     from simulate.protocol import band_lines
@@ -92,22 +95,32 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
     per_cycle = POINTS_PER_LINE * half_orders
     used = int(round(n_cycles * cycle_s * fs))
     out = np.full((len(channels), stored), np.nan)
+    phases = np.full((len(channels), stored), np.nan)
+    bins = n_cycles * np.arange(1, half_orders + 1)
     for i, c in enumerate(channels):
-        x = np.asarray(signals[c][n - used:], float)  # the last whole cycles
+        x = np.asarray(signals[c][:used] if from_start else signals[c][n - used:], float)  # whole cycles
         if not np.all(np.isfinite(x)):
             raise InputError(f"--signal: channel {c!r} holds NaN or infinite values")
         y = resample(x, n_cycles * per_cycle)
-        out[i, :half_orders] = amplitude_spectrum(y)[n_cycles * np.arange(1, half_orders + 1)]
-    return out
+        out[i, :half_orders] = amplitude_spectrum(y)[bins]
+        if with_phases:
+            phases[i, :half_orders] = np.angle(np.fft.rfft(y)[bins])
+    return (out, phases) if with_phases else out
 
 
 def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     model, ckpt = load_model(model_path)
     signals, fs = read_signal_file(signal_path)
+    inputs = checkpoint_inputs(ckpt, model_path)
+    # Crank-angle phases need the record to start at cycle angle 0 (a once-per-cycle mark): its
+    # first whole cycles are read; cross-channel phases and amplitudes take the last ones.
+    with_phases = inputs["phases"] not in (None, "none")
     lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
-                           int(ckpt.get("band_min_lines", 0)))
+                           int(ckpt.get("band_min_lines", 0)), with_phases, inputs["phases"] == "crank_angle")
+    lines, phases = lines if with_phases else (lines, None)
     norm = Normalizer.from_state(ckpt["normalizer"])
-    x, r = norm.apply(model_inputs(lines[None], rpm=np.array([rpm], float), **checkpoint_inputs(ckpt, model_path)),
+    x, r = norm.apply(model_inputs(lines[None], rpm=np.array([rpm], float), **inputs,
+                                   line_phases=None if phases is None else phases[None]),
                       np.array([rpm], float))
     out = predict(model, x, r)
     from scipy.special import expit

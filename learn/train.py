@@ -50,7 +50,7 @@ from simulate.healthy_table import load_table
 from simulate.numerics import numerics_report, unpinned_kernels
 from simulate.tomlread import Table as TomlTable, read_toml
 
-from .data import (Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
+from .data import (PHASE_INPUTS, Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
                    read_table, split_indices, thin_webs)
 from .model import CrackNet, ModelConfig, pinball
 
@@ -88,6 +88,7 @@ class TrainConfig:
     thin_webs: tuple[int, ...] = ()  # studies: of the cracked training samples at these crack elements ...
     thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
     average_last: int = 10  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
+    phase_inputs: str = "crank_angle"  # none | cross_channel | crank_angle: the lines' phases as inputs (learn.data.phase_rows; a --store-phases file)
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -118,6 +119,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
             values["thin_webs"] = tuple(webs)
         if t.has("thin_keep"):
             values["thin_keep"] = t.number("thin_keep", positive=True)
+        if t.has("phase_inputs"):
+            values["phase_inputs"] = t.text("phase_inputs", choices=PHASE_INPUTS)
         if t.has("healthy_table"):  # relative to the config file, as dataset configs name their files
             values["healthy_table"] = str((Path(path).parent / t.text("healthy_table")).resolve())
         t.done()
@@ -135,6 +138,11 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: thin_keep = {cfg.thin_keep} without thin_webs: name the webs to thin")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
+    if cfg.phase_inputs not in PHASE_INPUTS:
+        raise InputError(f"{path}: phase_inputs = {cfg.phase_inputs!r}: must be one of {', '.join(PHASE_INPUTS)}")
+    if cfg.phase_inputs != "none" and cfg.noise_augmentation > 0:
+        raise InputError(f"{path}: noise_augmentation > 0 with phase_inputs = {cfg.phase_inputs!r}: the re-measured "
+                         "records would keep their old phases (learn.data.lower_snr draws amplitudes only)")
     return cfg
 
 
@@ -219,12 +227,16 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     # The fixed-Hz grid: K points at the half-order spacing of the slowest training speed, so it
     # reaches as high as every line of that speed (learn.data.hz_view).
     hz_step = float(table.rpm[tr].min()) / 120.0 if cfg.hz_view else None
-    x_all = read_features(data, table.index, cfg.relative_levels, healthy, cfg.absolute_levels, hz_step)
+    x_all = read_features(data, table.index, cfg.relative_levels, healthy, cfg.absolute_levels, hz_step,
+                          cfg.phase_inputs)
     norm = Normalizer.fit(x_all[tr], table.rpm[tr])
     x, rpm = norm.apply(x_all, table.rpm)
     del x_all
     raw = None
     if cfg.noise_augmentation > 0:
+        if cfg.phase_inputs != "none":  # as load_train_config refuses it, for a TrainConfig made in code
+            raise InputError(f"noise_augmentation > 0 with phase_inputs = {cfg.phase_inputs!r}: the re-measured "
+                             "records would keep their old phases (learn.data.lower_snr draws amplitudes only)")
         raw, noise_rms = read_spectra(data, table.index[tr])
         snr_floor = float(np.min(table.snr_db[tr]))  # re-measured between the split's lowest SNR and its own
         if not np.isfinite(snr_floor):
@@ -319,6 +331,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "band_max_hz": table.band_max_hz, "band_min_lines": int(table.band_min_lines),
         "web_elements": list(table.web_elements), "train_config": _plain(asdict(cfg)),
         "relative_levels": cfg.relative_levels, "absolute_levels": cfg.absolute_levels, "hz_step_hz": hz_step,
+        "phase_inputs": cfg.phase_inputs,
         "healthy_table": None if healthy is None else {"path": str(Path(cfg.healthy_table).resolve()),
                                                        "sha256": healthy.sha256},
         "best_epoch": best_epoch, "history": history, "averaged_epochs": averaged_epochs,
@@ -354,7 +367,8 @@ def checkpoint_table(ckpt: dict, model_path: str | Path = "model"):
 def checkpoint_inputs(ckpt: dict, model_path: str | Path = "model") -> dict:
     """Keyword arguments of learn.data.read_features / model_inputs that rebuild a model's inputs."""
     return {"relative": ckpt.get("relative_levels", False), "table": checkpoint_table(ckpt, model_path),
-            "absolute": ckpt.get("absolute_levels", True), "hz_step": ckpt.get("hz_step_hz")}
+            "absolute": ckpt.get("absolute_levels", True), "hz_step": ckpt.get("hz_step_hz"),
+            "phases": ckpt.get("phase_inputs", "none")}
 
 
 def load_model(path: str | Path) -> tuple[CrackNet, dict]:

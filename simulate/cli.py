@@ -641,7 +641,8 @@ def _cmd_generate(args) -> int:
         config = dataclasses.replace(config, samples=args.samples)
     try:
         summary = generate(config, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                           store_signals=args.store_signals, progress=not args.quiet, reuse=args.reuse)
+                           store_signals=args.store_signals, progress=not args.quiet, reuse=args.reuse,
+                           store_phases=args.store_phases)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; finished chunks are kept — rerun the same command to resume",
               file=sys.stderr)
@@ -894,6 +895,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="insist on finishing an interrupted run (rerunning the command also resumes)")
     p.add_argument("--store-signals", action="store_true", help="also keep each sample's analysed cycle")
+    p.add_argument("--store-phases", action="store_true",
+                   help="also keep the phase of every noisy line (spectra_phase; the spectra are the same bits)")
     p.add_argument("--samples", type=_positive_int, metavar="N",
                    help="only the protocol's first N samples (identical to those of the full run)")
     p.add_argument("--reuse", metavar="PRIOR.h5",
@@ -943,7 +946,9 @@ def build_parser() -> argparse.ArgumentParser:
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--model", required=True, metavar="RUN_DIR/model.pt")
     p.add_argument("--signal", required=True, metavar="FILE",
-                   help="NPZ (one array per channel + sample_rate_hz) or CSV (time_s + one column per channel)")
+                   help="NPZ (one array per channel + sample_rate_hz) or CSV (time_s + one column per channel), the "
+                        "channels recorded simultaneously; for a model with phase_inputs = crank_angle the record "
+                        "must start at cycle angle 0 (the firing TDC of the first cylinder of the firing order)")
     p.add_argument("--rpm", required=True, type=_float, help="engine speed during the record")
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=_cmd_diagnose)

@@ -9,6 +9,7 @@ Layout (schema ``crankcrack.dataset``, version 1; documented for users in ``data
     /axes/half_order  (K,)       k = 1..K, line at k·rpm/120 Hz    ┘
     /spectra          (n, c, K)  float32 half-order amplitudes, noise included; NaN unless status = ok
     /signals          (n, c, S)  float32 clean analysed cycle, S samples per cycle (--store-signals)
+    /spectra_phase    (n, c, K)  float32 phase of each noisy line against the cycle's start (--store-phases)
     /labels/...       crack_present, depth_ratio, crack_element, web_index
     /params/...       rpm, rpm_measured, load and every nuisance value
     /meta/...         sample_seed, status (0 pending, 1 ok, 2 failed), failure_reason, cycles,
@@ -54,12 +55,31 @@ class Field:
     fill: object = 0
 
 
+@dataclass(frozen=True)
+class Stored:
+    """The optional per-sample datasets a run keeps beside the spectra."""
+
+    signals: bool = False  # --store-signals: the clean analysed cycle
+    phases: bool = False  # --store-phases: the phase of every noisy line (spectra_phase)
+
+    @classmethod
+    def of(cls, value: "Stored | bool") -> "Stored":
+        """A Stored; a bare bool is the --store-signals setting alone (the older call form)."""
+        return value if isinstance(value, Stored) else cls(signals=bool(value))
+
+    @property
+    def identity(self) -> str:
+        """How a journal names the setting (runs without phases keep the older form)."""
+        return f"signals={int(self.signals)}" + (" phases=1" if self.phases else "")
+
+
 def signal_samples(config: DatasetConfig) -> int:
     """Samples per stored cycle: 8 per period of the band's top line (order domain, as the spectra)."""
     return 8 * config.half_orders
 
 
-def fields(config: DatasetConfig, store_signals: bool) -> list[Field]:
+def fields(config: DatasetConfig, stored: Stored | bool = False) -> list[Field]:
+    stored = Stored.of(stored)
     n_ch, n_k = len(config.channels), config.half_orders
     n_cyl, n_b = config.engine.n_cylinders, len(config.crankshaft.bearings)
     n_t = len(throws(config.crankshaft))
@@ -96,14 +116,20 @@ def fields(config: DatasetConfig, store_signals: bool) -> list[Field]:
         Field("meta/crack_index_clean", np.float64, (n_ch,), "1",
               "R_c of the noise-free lines (§7; in-band 40, 42 fixed frame) — a diagnostic, not an input", np.nan),
     ]
-    if store_signals:
+    if stored.phases:
+        out.append(Field("spectra_phase", np.float32, (n_ch, n_k), "rad",
+                         "phase φ(k) of each noisy line, y = Σ A(k) cos(2π k·rpm/120·t + φ(k)), t from the "
+                         "simulated cycle's start (cycle angle 0: the firing top dead centre of the first cylinder "
+                         "of the firing order); NaN where spectra is", np.nan))
+    if stored.signals:
         out.append(Field("signals", np.float32, (n_ch, signal_samples(config)), "channel units",
                          "clean analysed cycle from its lines k ≤ K (an ideal anti-aliased record), S = 8K points", np.nan))
     return out
 
 
-def create(path: Path, config: DatasetConfig, store_signals: bool) -> None:
+def create(path: Path, config: DatasetConfig, stored: Stored | bool = False) -> None:
     """A new, empty (all pending) dataset file with every attribute, axis and dataset."""
+    stored = Stored.of(stored)
     n, chunk = config.samples, config.chunk_size
     with h5py.File(path, "w", track_order=True) as f:
         f.attrs.update({
@@ -112,7 +138,8 @@ def create(path: Path, config: DatasetConfig, store_signals: bool) -> None:
             "config_toml": config.text, "config_sha256": config.digest, "config_source": config.source,
             "crankshaft_toml": Path(config.crankshaft_file).read_text(encoding="utf-8"),
             "engine_toml": Path(config.engine_file).read_text(encoding="utf-8"),
-            "web_elements": np.array(config.webs, np.int16), "store_signals": store_signals,
+            "web_elements": np.array(config.webs, np.int16), "store_signals": stored.signals,
+            "store_phases": stored.phases,
             # Provenance of the bits (simulate/numerics.py): the libraries and kernels of the process
             # that wrote the file; a worker that ran other kernels says so on stderr as it runs.
             "numerics": json.dumps(numerics_report(), sort_keys=True),
@@ -126,7 +153,7 @@ def create(path: Path, config: DatasetConfig, store_signals: bool) -> None:
         k = axes.create_dataset("half_order", data=np.arange(1, config.half_orders + 1, dtype=np.int32))
         k.attrs["description"] = "k: line at k·rpm/120 Hz (half-order k/2 of the crank speed)"
         k.make_scale("half_order")
-        for fld in fields(config, store_signals):
+        for fld in fields(config, stored):
             shape = (n, *fld.shape)
             text = fld.dtype is not None and h5py.check_string_dtype(np.dtype(fld.dtype)) is not None
             # Variable-length strings take no filters in HDF5; every number is checksummed.
@@ -136,9 +163,9 @@ def create(path: Path, config: DatasetConfig, store_signals: bool) -> None:
             d.attrs["units"] = fld.units
             d.attrs["description"] = fld.description
             d.dims[0].attach_scale(sample)
-            if fld.path in ("spectra", "signals"):
+            if fld.path in ("spectra", "spectra_phase", "signals"):
                 d.dims[1].attach_scale(channel)
-                if fld.path == "spectra":
+                if fld.path != "signals":
                     d.dims[2].attach_scale(k)
         f.create_dataset("meta/chunk_done", shape=(config.n_chunks,), dtype=bool, fillvalue=False)
 

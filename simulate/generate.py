@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .dataset import FAILED, OK, create, fields, mark_complete, signal_samples, write_chunk
+from .dataset import FAILED, OK, Stored, create, fields, mark_complete, signal_samples, write_chunk
 from .errors import InputError, SolverError
 from .numerics import unpinned_kernels
 from .protocol import DatasetConfig, SampleDraw, band_lines, draw_sample, sample_case
@@ -58,7 +58,7 @@ def sample_lines(config: DatasetConfig, case, n_band: int):
 
 
 def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
-              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+              rng: np.random.Generator, phases: np.ndarray | None = None):
     """Measurement noise on half-order amplitudes, set by the healthy twin — never by the run itself.
 
     Per channel, the noise power over the K lines is the healthy twin's line power Σ A_h²/2 over
@@ -66,19 +66,35 @@ def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
     (E|n_k|² = 2 P_line) added to its phasor; since n_k is circular, |A_k e^{iφ} + n_k| has the
     same law for every line phase φ, so the amplitude alone suffices. Returns (noisy lines, RMS
     noise amplitude per channel). ``lines``/``healthy_lines``: (channels, K).
+
+    With ``phases`` (the clean lines' phases φ_k, same shape) the noisy phases come third: the
+    noise added to the phasor A_k e^{iφ_k} is e^{iφ_k} n_k — circular too, so of the same law —
+    which leaves the noisy amplitude |A_k + n_k| exactly what it is without phases (a file's
+    spectra do not depend on --store-phases) and gives the phase φ_k + arg(A_k + n_k).
     """
     n_ch, n_k = lines.shape
     z = rng.standard_normal((2, n_ch, n_k))  # drawn whatever the SNR: streams stay aligned
     if not math.isfinite(snr_db):
-        return lines, np.zeros(n_ch)
+        return (lines, np.zeros(n_ch)) if phases is None else (lines, np.zeros(n_ch), phases)
     per_line = noise_variance_per_line(healthy_lines, snr_db)
-    noise = np.sqrt(per_line)[:, None] * (z[0] + 1j * z[1])
-    return np.abs(lines + noise), np.sqrt(2.0 * per_line)
+    noisy = lines + np.sqrt(per_line)[:, None] * (z[0] + 1j * z[1])
+    if phases is None:
+        return np.abs(noisy), np.sqrt(2.0 * per_line)
+    return np.abs(noisy), np.sqrt(2.0 * per_line), wrap_phase(phases + np.angle(noisy))
 
 
-def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool = False) -> dict:
-    """One sample: its simulation, noisy spectra, labels and params (keys = dataset paths)."""
+def wrap_phase(phi: np.ndarray) -> np.ndarray:
+    """Angles in [−π, π)."""
+    return np.mod(phi + np.pi, 2.0 * np.pi) - np.pi
+
+
+def simulate_sample(config: DatasetConfig, draw: SampleDraw, stored: Stored | bool = False) -> dict:
+    """One sample: its simulation, noisy spectra, labels and params (keys = dataset paths); with
+    ``stored`` (a :class:`simulate.dataset.Stored`, or a bool for signals alone) its signals and phases."""
     from .fast import band_limited_cycle
+
+    stored = Stored.of(stored)
+    store_signals = stored.signals
 
     n_ch, n_k = len(config.channels), config.half_orders
     n_band = band_lines(n_k, config.max_hz, draw.rpm, config.min_half_orders)  # lines above a band fixed in Hz stay NaN
@@ -86,6 +102,7 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     started = time.process_time()
     status, reason = OK, ""
     spectra = np.full((n_ch, n_k), np.nan)
+    phase = np.full((n_ch, n_k), np.nan) if stored.phases else None
     clean_index = np.full(n_ch, np.nan)
     signals = np.full((n_ch, signal_samples(config)), np.nan) if store_signals else None
     cycles = switches = 0
@@ -100,6 +117,8 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
             status, reason = FAILED, "non-finite spectrum (diverged)"
         else:
             spectra[:, :n_band] = lines
+            if phase is not None:  # φ_k = arg c_k (y = Σ A_k cos(Ω_k t + φ_k): simulate.fast.line_phasors)
+                phase[:, :n_band] = np.array([np.angle(r.line_phasors[c][1: n_band + 1]) for c in config.channels])
             clean_index = np.array([r.crack_index[c] for c in config.channels])
             if store_signals:  # the band as an anti-aliased sensor records it (the lines k ≤ K)
                 signals = np.array([band_limited_cycle(r.line_phasors[c][: n_band + 1], signal_samples(config))
@@ -107,10 +126,15 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     except (InputError, SolverError, ArithmeticError, np.linalg.LinAlgError) as exc:
         status, reason = FAILED, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     noisy = spectra.copy()
-    noisy[:, :n_band], noise_rms = add_noise(spectra[:, :n_band], healthy if healthy is not None else
-                                             spectra[:, :n_band], draw.snr_db, draw.noise_rng(config.seed))
-    if status != OK:  # a failed sample is never data: its spectra and signals stay NaN
+    noisy_phase = None if phase is None else phase.copy()
+    made = add_noise(spectra[:, :n_band], healthy if healthy is not None else spectra[:, :n_band],
+                     draw.snr_db, draw.noise_rng(config.seed), None if phase is None else phase[:, :n_band])
+    noisy[:, :n_band], noise_rms = made[0], made[1]
+    if phase is not None:
+        noisy_phase[:, :n_band] = made[2]
+    if status != OK:  # a failed sample is never data: its spectra, phases and signals stay NaN
         noisy, noise_rms = np.full((n_ch, n_k), np.nan), np.full(n_ch, np.nan)
+        noisy_phase = None if phase is None else np.full((n_ch, n_k), np.nan)
     seed_word = np.random.SeedSequence(config.seed, spawn_key=(draw.index,)).generate_state(1, np.uint64)[0]
     out = {
         "spectra": noisy, "labels/crack_present": int(draw.cracked), "labels/depth_ratio": draw.depth_ratio,
@@ -131,6 +155,8 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, store_signals: bool
     }
     if store_signals:
         out["signals"] = signals
+    if noisy_phase is not None:
+        out["spectra_phase"] = noisy_phase
     return out
 
 
@@ -147,15 +173,15 @@ def _say_if_unpinned() -> None:
             print(f"warning: {message}", file=sys.stderr, flush=True)
 
 
-def simulate_chunk(config: DatasetConfig, number: int, store_signals: bool = False) -> tuple[int, dict]:
+def simulate_chunk(config: DatasetConfig, number: int, stored: Stored | bool = False) -> tuple[int, dict]:
     """Every sample of chunk ``number``, stacked per dataset path (runs in a worker)."""
     from threadpoolctl import threadpool_limits
 
     _say_if_unpinned()
     # One BLAS thread: results must not depend on the worker's thread count (bit-identity).
     with threadpool_limits(1):
-        rows = [simulate_sample(config, draw_sample(config, i), store_signals) for i in config.chunk(number)]
-    dtypes = {f.path: f.dtype for f in fields(config, store_signals)}
+        rows = [simulate_sample(config, draw_sample(config, i), stored) for i in config.chunk(number)]
+    dtypes = {f.path: f.dtype for f in fields(config, stored)}
     stacked = {}
     for key in rows[0]:
         values = [r[key] for r in rows]
@@ -211,10 +237,10 @@ def _journal_chunks(journal: Path, config: DatasetConfig) -> dict[int, Path]:
 # ----------------------------------------------------------------------------- reuse of an earlier run
 
 
-def _chunk_arrays(f, config: DatasetConfig, store_signals: bool, rows: range) -> dict:
+def _chunk_arrays(f, config: DatasetConfig, stored: Stored, rows: range) -> dict:
     """One chunk's rows of every field of an open dataset file, as simulate_chunk returns them."""
     out = {}
-    for field in fields(config, store_signals):
+    for field in fields(config, stored):
         value = f[field.path][rows.start: rows.stop]
         if field.path == "meta/failure_reason":
             value = np.array([v.decode() if isinstance(v, bytes) else str(v) for v in value], dtype=object)
@@ -224,8 +250,8 @@ def _chunk_arrays(f, config: DatasetConfig, store_signals: bool, rows: range) ->
 
 def _check_probe(prior: Path, probe: int, fresh: dict, stored: dict, resumed: bool = False) -> None:
     """The chunk simulated again must equal the earlier run's copy bit for bit (same code, same protocol)."""
-    for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db"):
-        if not np.array_equal(fresh[key], stored[key], equal_nan=True):
+    for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db", "spectra_phase"):
+        if key in fresh and not np.array_equal(fresh[key], stored[key], equal_nan=True):
             if resumed:
                 raise InputError(f"{prior}: chunk {probe} simulated again gives other {key} than the run "
                                  "that journaled it (the code changed since); finish it with that code, "
@@ -234,7 +260,7 @@ def _check_probe(prior: Path, probe: int, fresh: dict, stored: dict, resumed: bo
                              "(made by other code); it cannot be reused")
 
 
-def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], store_signals: bool) -> int:
+def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], stored: Stored | bool) -> int:
     """Journal the chunks of ``todo`` that a complete earlier run of the same protocol already holds
     (or an unfinished one: :func:`_reuse_unfinished`).
 
@@ -247,15 +273,17 @@ def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[i
     from .dataset import open_dataset
     from .runfile import package_version
 
+    stored = Stored.of(stored)
     if journal_path(prior).is_dir():
-        return _reuse_unfinished(prior, config, journal, todo, store_signals)
+        return _reuse_unfinished(prior, config, journal, todo, stored)
     with open_dataset(prior) as f:
         a = f.attrs
         checks = (("config", a.get("config_toml"), config.text),
                   ("chunk size", int(a.get("chunk_size", -1)), config.chunk_size),
                   ("crankshaft file", a.get("crankshaft_toml"), Path(config.crankshaft_file).read_text(encoding="utf-8")),
                   ("engine file", a.get("engine_toml"), Path(config.engine_file).read_text(encoding="utf-8")),
-                  ("--store-signals setting", bool(a.get("store_signals")), store_signals),
+                  ("--store-signals setting", bool(a.get("store_signals")), stored.signals),
+                  ("--store-phases setting", bool(a.get("store_phases", False)), stored.phases),
                   ("crankcrack version", a.get("crankcrack_version"), package_version()))
         for what, theirs, ours in checks:
             if theirs != ours:
@@ -265,15 +293,14 @@ def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[i
         if not usable:
             return 0
         probe = usable[0]
-        _, fresh = simulate_chunk(config, probe, store_signals)
-        stored = _chunk_arrays(f, config, store_signals, config.chunk(probe))
-        _check_probe(prior, probe, fresh, stored)
+        _, fresh = simulate_chunk(config, probe, stored)
+        _check_probe(prior, probe, fresh, _chunk_arrays(f, config, stored, config.chunk(probe)))
         for n in usable:
-            _save_chunk(journal, n, fresh if n == probe else _chunk_arrays(f, config, store_signals, config.chunk(n)))
+            _save_chunk(journal, n, fresh if n == probe else _chunk_arrays(f, config, stored, config.chunk(n)))
     return sum(len(config.chunk(n)) for n in usable)
 
 
-def _reuse_unfinished(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], store_signals: bool) -> int:
+def _reuse_unfinished(prior: Path, config: DatasetConfig, journal: Path, todo: list[int], stored: Stored) -> int:
     """:func:`reuse_chunks` from the journal of an unfinished (running or killed) run of the full protocol.
 
     The journal holds every chunk that run finished, each written atomically; its identity file
@@ -296,18 +323,17 @@ def _reuse_unfinished(prior: Path, config: DatasetConfig, journal: Path, todo: l
     except (OSError, KeyError, TypeError, ValueError):
         pass
     full = next((c for c in (dataclasses.replace(config, samples=n) for n in sorted(counts))
-                 if found == f"{c.digest} signals={int(store_signals)}\n"), None)
+                 if found == f"{c.digest} {stored.identity}\n"), None)
     if full is None:
         raise InputError(f"--reuse {prior}: its unfinished run ({prior_journal}) is of another config, sample "
-                         "count or --store-signals setting; it cannot be reused")
+                         "count or --store-signals/--store-phases setting; it cannot be reused")
     held = _journal_chunks(prior_journal, full)
     usable = [n for n in todo if n in held and len(config.chunk(n)) == len(full.chunk(n))]
     if not usable:
         return 0
     probe = usable[0]
-    _, fresh = simulate_chunk(config, probe, store_signals)
-    stored = _load_chunk(held[probe])
-    _check_probe(prior, probe, fresh, stored)
+    _, fresh = simulate_chunk(config, probe, stored)
+    _check_probe(prior, probe, fresh, _load_chunk(held[probe]))
     for n in usable:
         _save_chunk(journal, n, fresh if n == probe else _load_chunk(held[n]))
     return sum(len(config.chunk(n)) for n in usable)
@@ -328,14 +354,14 @@ def _connect(scheduler: str):
         raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
 
 
-def _executor_results(config: DatasetConfig, todo: list[int], workers: int, client, store_signals: bool):
+def _executor_results(config: DatasetConfig, todo: list[int], workers: int, client, stored: Stored):
     """Yield (chunk number, arrays) as chunks finish; at most two chunks per worker in flight."""
     if client is not None:
         from distributed import as_completed
 
         with client:
             slots = max(1, 2 * sum(client.nthreads().values()))
-            futures = [client.submit(simulate_chunk, config, n, store_signals, pure=False) for n in todo[:slots]]
+            futures = [client.submit(simulate_chunk, config, n, stored, pure=False) for n in todo[:slots]]
             pending = iter(todo[slots:])
             stream = as_completed(futures)
             for fut in stream:
@@ -343,11 +369,11 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
                 fut.release()
                 nxt = next(pending, None)
                 if nxt is not None:
-                    stream.add(client.submit(simulate_chunk, config, nxt, store_signals, pure=False))
+                    stream.add(client.submit(simulate_chunk, config, nxt, stored, pure=False))
         return
     if workers == 1:
         for n in todo:
-            yield simulate_chunk(config, n, store_signals)
+            yield simulate_chunk(config, n, stored)
         return
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -355,7 +381,7 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
     # Spawned, not forked: a forked worker would inherit the writer's open HDF5 handle.
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         pending = iter(todo)
-        running = {pool.submit(simulate_chunk, config, n, store_signals) for n in
+        running = {pool.submit(simulate_chunk, config, n, stored) for n in
                    (next(pending) for _ in range(min(2 * workers, len(todo))))}
         while running:
             done, running = wait(running, return_when=FIRST_COMPLETED)
@@ -363,13 +389,16 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
                 yield fut.result()
                 nxt = next(pending, None)
                 if nxt is not None:
-                    running.add(pool.submit(simulate_chunk, config, nxt, store_signals))
+                    running.add(pool.submit(simulate_chunk, config, nxt, stored))
 
 
 def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
              resume: bool = False, store_signals: bool = False, progress: bool = True,
-             reuse: str | Path | None = None) -> dict:
+             reuse: str | Path | None = None, store_phases: bool = False) -> dict:
     """Make (or finish) the dataset file ``out``; returns a summary (see the module docstring).
+
+    ``store_signals``/``store_phases``: keep each sample's clean analysed cycle / the phase of
+    every noisy line too (simulate.dataset.Stored); neither changes the other datasets' bits.
 
     ``reuse``: a complete earlier file of the same protocol (e.g. a ``--samples`` prefix) whose
     samples are copied instead of simulated again (:func:`reuse_chunks`)."""
@@ -382,28 +411,33 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
     if not out.parent.is_dir():
         raise InputError(f"--out {out}: folder {out.parent} does not exist")
     journal = journal_path(out)
-    identity = f"{config.digest} signals={int(store_signals)}\n"
+    stored = Stored(signals=store_signals, phases=store_phases)
+    identity = f"{config.digest} {stored.identity}\n"
     if journal.is_dir():  # an unfinished run: it must be this one
         found = (journal / _JOURNAL_ID).read_text() if (journal / _JOURNAL_ID).is_file() else ""
         if not found and not any(journal.glob("chunk_*.npz")):  # killed right after mkdir
             (journal / _JOURNAL_ID).write_text(identity)
             found = identity
         if found != identity:
-            raise InputError(f"{journal}: an unfinished run of another config (or --store-signals setting) "
+            raise InputError(f"{journal}: an unfinished run of another config (or --store-signals/--store-phases setting) "
                              "is there; finish it with its own command, or delete the folder")
     elif out.exists():
         from .dataset import open_dataset
 
         f = open_dataset(out, allow_incomplete=True)  # foreign or damaged: one clear line
         try:
-            same = f.attrs.get("config_sha256") == config.digest and bool(f.attrs.get("store_signals")) == store_signals
+            same_config = f.attrs.get("config_sha256") == config.digest
+            same = (same_config and bool(f.attrs.get("store_signals")) == store_signals
+                    and bool(f.attrs.get("store_phases", False)) == store_phases)
             complete = bool(f.attrs.get("complete"))
         finally:
             f.close()
         if complete and same:
             return {**_summary(out, config, 0.0, 0), "already_complete": True}
-        raise InputError(f"--out {out}: exists ({'complete, another config' if complete else 'unfinished, without journal'}); "
-                         "choose another file or delete it")
+        why = "unfinished, without journal"
+        if complete:
+            why = "complete, another config" if not same_config else "complete, made with another --store-signals/--store-phases setting"
+        raise InputError(f"--out {out}: exists ({why}); choose another file or delete it")
     elif resume:
         raise InputError(f"--resume: nothing to resume at {out} (no file, no journal)")
     client = _connect(scheduler) if scheduler else None  # a bad address leaves no file behind
@@ -418,7 +452,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
             raise InputError(f"--reuse {reuse}: that is the --out file itself")
         missing = [n for n in range(config.n_chunks) if n not in _journal_chunks(journal, config)]
         try:
-            reused = reuse_chunks(Path(reuse), config, journal, missing, store_signals)
+            reused = reuse_chunks(Path(reuse), config, journal, missing, stored)
         except InputError:  # refused before anything was journaled: leave no trace of this run
             if created and not any(journal.glob("chunk_*.npz")):
                 shutil.rmtree(journal)
@@ -428,7 +462,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
     saved = _journal_chunks(journal, config)
     # The HDF5 file is rebuilt from the journal: after a crash it may be damaged anywhere.
     tmp = out.with_name(f".{out.name}.building")
-    create(tmp, config, store_signals)
+    create(tmp, config, stored)
     with h5py.File(tmp, "r+") as f:
         for number, path in sorted(saved.items()):
             try:
@@ -445,7 +479,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
         # Resuming: the config digest matches, but the code may not. One journaled chunk is simulated
         # again and must match bit for bit, or the finished file would mix two solvers' samples.
         probe = resumed[0]
-        _check_probe(journal, probe, simulate_chunk(config, probe, store_signals)[1],
+        _check_probe(journal, probe, simulate_chunk(config, probe, stored)[1],
                      _load_chunk(saved[probe]), resumed=True)
         if progress:
             print(f"resuming: {done_samples} samples journaled (chunk {probe} simulated again: identical)",
@@ -456,7 +490,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
                file=sys.stderr, disable=not progress, smoothing=0.05, mininterval=1.0)
     try:
         with h5py.File(out, "r+") as f:
-            for number, arrays in _executor_results(config, todo, workers, client, store_signals):
+            for number, arrays in _executor_results(config, todo, workers, client, stored):
                 _save_chunk(journal, number, arrays)
                 write_chunk(f, config, number, arrays)
                 failed = arrays["meta/status"] == FAILED

@@ -2,7 +2,8 @@
 
 The smoke protocol with the paper's excitation (40 harmonics, identical cylinders, no noise) and
 96 samples: a crack is then visible above k = 40, so a working pipeline must beat chance by far.
-It also keeps the clean signals, for the diagnosis tests.
+It also keeps the clean signals, for the diagnosis tests, and the lines' phases (which change no
+other bit: tests/simulate/test_generate.py), for the phase inputs.
 """
 
 from pathlib import Path
@@ -16,8 +17,10 @@ from simulate.protocol import load_config
 ROOT = Path(__file__).resolve().parents[2]
 # A model small enough to train in seconds that still learns the learnable set (67 training
 # simulations: no bottleneck, whose projection to 8 of 16 channels costs it the margin here).
-# Its 25 epochs' best one is kept, without the shipped config's weight averaging (tested on its own).
-TINY = TrainConfig(epochs=25, patience=25, batch_size=32, width=8, hidden=32, bottleneck=0, seed=3, average_last=0)
+# Its 25 epochs' best one is kept, without the shipped config's weight averaging and phase inputs
+# (each tested on its own).
+TINY = TrainConfig(epochs=25, patience=25, batch_size=32, width=8, hidden=32, bottleneck=0, seed=3, average_last=0,
+                   phase_inputs="none")
 
 
 def learnable_config(tmp: Path, samples: int = 96) -> Path:
@@ -39,7 +42,7 @@ def learnable(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("learn")
     config = load_config(learnable_config(tmp))
     out = tmp / "learnable.h5"
-    generate(config, out, workers=2, store_signals=True, progress=False)
+    generate(config, out, workers=2, store_signals=True, store_phases=True, progress=False)
     return out
 
 

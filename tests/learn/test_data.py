@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from learn.data import hz_view, model_inputs
+from simulate.errors import InputError
 
 
 def lines_at(rpm, k, level_of_hz):
@@ -128,3 +129,38 @@ def test_thin_webs_drops_only_a_seeded_share_of_the_named_webs_cracked_training_
         thin_webs(table, train, (5, 6), 0.5, seed=1)
     with pytest.raises(InputError, match="thin_keep = 0.0"):
         thin_webs(table, train, (5,), 0.0, seed=1)
+
+
+def test_cross_channel_phases_do_not_see_a_time_shift_and_crank_angle_phases_do():
+    """A record shifted by τ moves line k of every channel by k·Ω₁τ (Ω₁ the first line's angular
+    frequency): φ_c(k) − φ_0(k) is unchanged, φ_c(k) is not. Rows are cos and sin of the angles,
+    between the healthy-table and fixed-Hz rows; a line outside the band stays NaN."""
+    from learn.data import input_groups, phase_row_count, phase_rows
+
+    rng = np.random.default_rng(4)
+    n, c, k = 3, 4, 50
+    phases = rng.uniform(-np.pi, np.pi, (n, c, k))
+    phases[:, :, 40:] = np.nan
+    shift = np.arange(1, k + 1) * 0.37  # k·Ω₁τ
+    moved = np.mod(phases + shift + np.pi, 2 * np.pi) - np.pi
+    cross, cross_moved = phase_rows(phases, "cross_channel"), phase_rows(moved, "cross_channel")
+    assert cross.shape == (n, phase_row_count(c, "cross_channel"), k) == (n, 2 * (c - 1), k)
+    assert np.allclose(cross[..., :40], cross_moved[..., :40], atol=1e-6) and np.all(np.isnan(cross[..., 40:]))
+    assert np.allclose(cross[:, 0, :40], np.cos(phases[:, 1, :40] - phases[:, 0, :40]), atol=1e-6)
+    assert np.allclose(cross[:, c - 1, :40], np.sin(phases[:, 1, :40] - phases[:, 0, :40]), atol=1e-6)
+    crank, crank_moved = phase_rows(phases, "crank_angle"), phase_rows(moved, "crank_angle")
+    assert crank.shape == (n, 2 * c, k) and not np.allclose(crank[..., :40], crank_moved[..., :40], atol=0.1)
+    assert np.allclose(crank[..., :40] ** 2 + np.roll(crank, c, axis=1)[..., :40] ** 2, 1.0, atol=1e-6)
+
+    spectra = 10.0 ** rng.normal(size=(n, c, k))
+    x = model_inputs(spectra, True, rpm=np.full(n, 1200.0), hz_step=5.0, phases="cross_channel", line_phases=phases)
+    groups = input_groups(c, True, hz_step=5.0, phases="cross_channel")
+    assert list(groups) == ["log lines", "relative lines", "line phases", "fixed-Hz view"]
+    assert x.shape == (n, sum(len(r) for r in groups.values()), k)
+    assert np.array_equal(x[:, groups["line phases"]], cross, equal_nan=True)
+    assert np.array_equal(x[:, groups["fixed-Hz view"]], hz_view(model_inputs(spectra, True)[:, c:], np.full(n, 1200.0), 5.0),
+                          equal_nan=True)
+    with pytest.raises(InputError, match="phase_inputs"):
+        model_inputs(spectra, True, phases="cross_channel")  # phases asked for, none given
+    with pytest.raises(InputError, match="phase_inputs"):
+        phase_rows(phases, "polar")

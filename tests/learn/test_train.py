@@ -142,7 +142,8 @@ def test_a_band_fixed_in_hz_trains_evaluates_and_is_not_mixed_with_another_band(
     carried = np.isfinite(spectra[:, 0, :]).sum(axis=1)  # lines each sample carries
     assert np.isnan(spectra).any() and carried.min() >= max(min_lines, 50)
     assert np.array_equal(carried, [band_lines(80, 1000.0, r, min_lines) for r in rpm])
-    train(banded, tmp_path / "run", TrainConfig(epochs=3, batch_size=16, width=4, hidden=8, seed=1), progress=False)
+    train(banded, tmp_path / "run", TrainConfig(epochs=3, batch_size=16, width=4, hidden=8, seed=1, phase_inputs="none"),
+          progress=False)
     model, ckpt = load_model(tmp_path / "run" / "model.pt")
     assert ckpt["band_max_hz"] == 1000.0 and ckpt["band_min_lines"] == min_lines
     assert all(torch.isfinite(v).all() for v in model.state_dict().values())
@@ -208,7 +209,8 @@ def test_shipped_training_configs_load():
     assert not default.use_rpm and not speed.use_rpm
     # The studies were run on the schedule shipped until 2026-12-22 (60 epochs, early-stopped, no weight
     # averaging): each states it, so that it still trains what its figures in docs/classifier.md came from.
-    earlier = {"epochs": 60, "average_last": 0}
+    # They also state the inputs they were run with: amplitudes only (the shipped inputs until 2026-12-22).
+    earlier = {"epochs": 60, "average_last": 0, "phase_inputs": "none"}
     with_rpm = load_train_config(configs / "train_speed_extrapolation_with_rpm.toml")
     assert with_rpm == dataclasses.replace(load_train_config(configs / "train_speed_extrapolation.toml"), use_rpm=True,
                                            **earlier)
@@ -227,8 +229,13 @@ def test_shipped_training_configs_load():
     assert load_train_config(configs / "train_noise_augmentation.toml") == dataclasses.replace(
         default, noise_augmentation=0.5, **earlier)
     # The schedule study: the shipped schedule without early stop and without the average.
-    assert load_train_config(configs / "train_short_cosine.toml") == dataclasses.replace(default, patience=20, average_last=0)
-    assert (default.epochs, default.patience, default.average_last) == (20, 8, 10)
+    assert load_train_config(configs / "train_short_cosine.toml") == dataclasses.replace(
+        default, patience=20, average_last=0, phase_inputs="none")
+    assert (default.epochs, default.patience, default.average_last, default.phase_inputs) == (20, 8, 10, "crank_angle")
+    # The shipped pair without the phases, for records without a once-per-cycle reference.
+    assert load_train_config(configs / "train_amplitudes.toml") == dataclasses.replace(default, phase_inputs="none")
+    assert load_train_config(configs / "train_speed_extrapolation_amplitudes.toml") == dataclasses.replace(
+        load_train_config(configs / "train_speed_extrapolation.toml"), phase_inputs="none")
     assert speed == dataclasses.replace(default, rpm_max_train=2400.0, epochs=3)
 
 
@@ -557,3 +564,68 @@ def test_weight_averaging_is_the_mean_of_the_last_epochs_and_is_kept_only_where_
     toml.write_text("average_last = -1\n")
     with pytest.raises(InputError, match="average_last"):
         load_train_config(toml)
+
+
+def test_phase_inputs_train_are_checkpointed_reach_diagnose_and_need_a_file_with_phases(learnable, tmp_path, capsys):
+    """phase_inputs = cross_channel: the stored lines' phases enter as cos/sin rows
+    (learn.data.phase_rows), the mode is checkpointed, and diagnose computes a record's phases as
+    the generator stores them — from any whole cycles, since a time shift cancels between channels."""
+    from learn.data import model_inputs
+    from learn.diagnose import measured_lines
+
+    out = tmp_path / "ph"
+    train(learnable, out, dataclasses.replace(TINY, epochs=3, phase_inputs="cross_channel"), progress=False)
+    model, ckpt = load_model(out / "model.pt")
+    n = len(read_table(learnable).channels)
+    assert ckpt["phase_inputs"] == "cross_channel" and model.cfg.channels == 2 * n + 2 * (n - 1)
+    with h5py.File(learnable, "r") as f:
+        sig, rpm = f["signals"][0].astype(float), float(f["params/rpm"][0])
+        lines, phases = f["spectra"][0].astype(float), f["spectra_phase"][0].astype(float)
+    channels = [c.decode() if isinstance(c, bytes) else str(c) for c in f_channels(learnable)]
+    per_cycle = sig.shape[1]
+    fs = per_cycle * rpm / 120.0
+    # Start a third of a cycle in: the crank-angle phases move, the cross-channel ones do not.
+    record = {c: np.roll(np.tile(sig[i], 3), -per_cycle // 3) for i, c in enumerate(channels)}
+    amp, got = measured_lines(record, fs, rpm, channels, lines.shape[1], with_phases=True)
+    big = lines > 1e-3 * lines.max(axis=1, keepdims=True)
+    cross = lambda p: np.angle(np.exp(1j * (p[1:] - p[:1])))
+    both = big[1:] & big[:1]
+    assert np.max(np.abs(np.angle(np.exp(1j * (cross(got) - cross(phases)))))[both]) < 1e-3
+    assert np.max(np.abs(np.angle(np.exp(1j * (got - phases))))[big]) > 0.5
+    _, from_start = measured_lines({c: np.tile(sig[i], 3) for i, c in enumerate(channels)}, fs, rpm, channels,
+                                   lines.shape[1], with_phases=True, from_start=True)
+    assert np.max(np.abs(np.angle(np.exp(1j * (from_start - phases))))[big]) < 1e-3
+    np.savez(tmp_path / "rec.npz", sample_rate_hz=fs, **record)
+    np.savez(tmp_path / "start.npz", sample_rate_hz=fs, **{c: np.tile(sig[i], 3) for i, c in enumerate(channels)})
+    # Both modes through diagnose: the generator's own lines and phases through the checkpoint's inputs
+    # give the same probability (crank-angle phases from a record that starts at cycle angle 0).
+    crank = tmp_path / "crank"
+    train(learnable, crank, dataclasses.replace(TINY, epochs=3, phase_inputs="crank_angle"), progress=False)
+    for run, mode, rec in ((out, "cross_channel", "rec.npz"), (crank, "crank_angle", "start.npz")):
+        assert main(["diagnose", "--model", str(run / "model.pt"), "--signal", str(tmp_path / rec),
+                     "--rpm", str(rpm), "--json"]) == 0
+        prob = json.loads(capsys.readouterr().out)["presence_probability"]
+        model, ckpt = load_model(run / "model.pt")
+        assert ckpt["phase_inputs"] == mode
+        x, r = Normalizer.from_state(ckpt["normalizer"]).apply(
+            model_inputs(lines[None], True, rpm=np.array([rpm]), phases=mode, line_phases=phases[None]),
+            np.array([rpm]))
+        expected = 1.0 / (1.0 + np.exp(-predict(model, x, r)["presence"][0] / ckpt["temperature"]))
+        assert prob == pytest.approx(expected, abs=1e-3)
+
+    plain = tmp_path / "plain.h5"  # the same file without its phases
+    plain.write_bytes(learnable.read_bytes())
+    with h5py.File(plain, "r+") as f:
+        del f["spectra_phase"]
+    assert main(["evaluate", "--model", str(out / "model.pt"), "--data", str(plain), "--out", str(tmp_path / "e")]) == 2
+    assert "no line phases" in capsys.readouterr().err
+    cfg = tmp_path / "p.toml"
+    cfg.write_text('phase_inputs = "cross_channel"\n')
+    assert main(["train", "--data", str(plain), "--out", str(tmp_path / "r"), "--config", str(cfg)]) == 2
+    assert "--store-phases" in capsys.readouterr().err
+    cfg.write_text('phase_inputs = "cross_channel"\nnoise_augmentation = 0.5\n')
+    assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(cfg)]) == 2
+    assert "noise_augmentation" in capsys.readouterr().err
+    cfg.write_text('phase_inputs = "polar"\n')
+    assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(cfg)]) == 2
+    assert "phase_inputs" in capsys.readouterr().err

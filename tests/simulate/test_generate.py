@@ -393,3 +393,47 @@ def test_band_fixed_in_hz_leaves_nan_above_it_and_the_lines_below_unchanged(tmp_
     got = simulate_sample(banded, healthy)["spectra"]
     n = band_lines(80, 1000.0, healthy.rpm)
     assert np.max(np.abs(got[:, :n] - ref[:, :n]) / ref.max(axis=1, keepdims=True)) < 1e-9
+
+
+def test_store_phases_keeps_the_spectra_and_holds_the_noisy_phasors(serial_run, smoke_config, tmp_path):
+    """--store-phases adds spectra_phase and changes no other bit; its phases are those of the
+    clean lines (read independently, from the FFT of the stored clean cycle) with the sample's own
+    noise draw added as e^{iφ}·n (simulate.generate.add_noise), n rebuilt from the noise stream and
+    the stored per-line noise level."""
+    from simulate.protocol import draw_sample
+
+    out = tmp_path / "phases.h5"
+    generate(smoke_config, out, workers=1, store_signals=True, store_phases=True, progress=False)
+    plain = contents(serial_run[0])
+    with_phases = contents(out)
+    assert_identical(plain, with_phases)  # spectra, labels and params: the same bits
+    with h5py.File(out, "r") as f:
+        assert f.attrs["store_phases"]
+        phase, amp, signals = f["spectra_phase"][()], f["spectra"][()], f["signals"][()]
+        rms = f["params/noise_line_rms"][()]
+        status = f["meta/status"][()]
+    assert np.all(np.isnan(phase) == np.isnan(amp))
+    k = np.arange(1, amp.shape[2] + 1)
+    checked = 0
+    for i in np.flatnonzero(status == OK):
+        clean = 2.0 * np.fft.rfft(signals[i].astype(np.float64), axis=-1)[:, k] / signals.shape[2]
+        z = draw_sample(smoke_config, int(i)).noise_rng(smoke_config.seed).standard_normal((2,) + amp.shape[1:])
+        noise = np.sqrt(0.5) * rms[i][:, None] * (z[0] + 1j * z[1])  # on the single-sided amplitude, E|n|² = rms²
+        expected = np.exp(1j * np.angle(clean)) * (np.abs(clean) + noise)
+        stored = amp[i] * np.exp(1j * phase[i])
+        big = np.abs(clean) > 1e-3 * np.abs(clean).max(axis=1, keepdims=True)
+        scale = np.broadcast_to(np.abs(clean).max(axis=1, keepdims=True), big.shape)
+        assert np.all(np.abs(stored - expected)[big] < 1e-4 * scale[big]), i
+        checked += 1
+    assert checked >= 10
+
+
+def test_store_phases_is_part_of_a_runs_identity(serial_run, tmp_path, capsys):
+    out = tmp_path / "p.h5"
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet", "--store-phases"]) == 0
+    capsys.readouterr()
+    grown = tmp_path / "grown.h5"
+    assert main(["generate", str(SMOKE), "--out", str(grown), "--reuse", str(out), "--quiet"]) == 2
+    assert "--store-phases setting differs" in capsys.readouterr().err
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet"]) == 2
+    assert "made with another --store-signals/--store-phases setting" in capsys.readouterr().err
