@@ -118,6 +118,11 @@ def hz_view(levels: np.ndarray, rpm: np.ndarray, hz_step: float) -> np.ndarray:
 PHASE_INPUTS = ("none", "cross_channel", "crank_angle")
 
 
+def uses_phases(mode: str | None) -> bool:
+    """Whether a ``phase_inputs`` mode reads the lines' phases (None, from older checkpoints, is "none")."""
+    return mode not in (None, "none")
+
+
 def phase_rows(phases: np.ndarray, mode: str) -> np.ndarray:
     """Phase inputs (n, rows, K) from the lines' phases (n, c, K) (a ``--store-phases`` file's
     ``spectra_phase``): cos and sin of each angle, so that the wrap at ±π is no edge.
@@ -139,7 +144,7 @@ def phase_rows(phases: np.ndarray, mode: str) -> np.ndarray:
 
 def phase_row_count(channels: int, mode: str | None) -> int:
     """Rows of :func:`phase_rows` for ``channels`` channels (0 without phase inputs)."""
-    return {None: 0, "none": 0, "cross_channel": 2 * (channels - 1), "crank_angle": 2 * channels}[mode]
+    return 0 if not uses_phases(mode) else {"cross_channel": 2 * (channels - 1), "crank_angle": 2 * channels}[mode]
 
 
 def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=None,
@@ -166,7 +171,7 @@ def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=Non
     if table is not None:
         healthy, _ = table.lines(np.asarray(rpm, float), log_x=x)
         rows.append(x - healthy)
-    if phases not in (None, "none"):
+    if uses_phases(phases):
         if line_phases is None:
             raise InputError(f"phase_inputs = {phases!r} needs the lines' phases (a --store-phases dataset)")
         rows.append(phase_rows(line_phases, phases))
@@ -198,7 +203,7 @@ def input_rows(channels: int, relative: bool, table=None, absolute: bool = True,
 
 def _has_phases(f, phases: str | None) -> bool:
     """Whether inputs need the file's ``spectra_phase``; one line if they do and it has none."""
-    if phases in (None, "none"):
+    if not uses_phases(phases):
         return False
     if "spectra_phase" not in f:
         raise InputError(f"{f.filename}: no line phases (spectra_phase) in this dataset, but the model reads "

@@ -21,7 +21,7 @@ import numpy as np
 from simulate.errors import InputError
 from simulate.spectra import amplitude_spectrum
 
-from .data import Normalizer, model_inputs
+from .data import Normalizer, model_inputs, uses_phases
 from .train import checkpoint_inputs, load_model, predict
 
 POINTS_PER_LINE = 8  # resampled points per period of the top line (the generator stores 8K per cycle)
@@ -114,7 +114,7 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     inputs = checkpoint_inputs(ckpt, model_path)
     # Crank-angle phases need the record to start at cycle angle 0 (a once-per-cycle mark): its
     # first whole cycles are read; cross-channel phases and amplitudes take the last ones.
-    with_phases = inputs["phases"] not in (None, "none")
+    with_phases = uses_phases(inputs["phases"])
     lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
                            int(ckpt.get("band_min_lines", 0)), with_phases, inputs["phases"] == "crank_angle")
     lines, phases = lines if with_phases else (lines, None)

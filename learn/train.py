@@ -51,7 +51,7 @@ from simulate.numerics import numerics_report, unpinned_kernels
 from simulate.tomlread import Table as TomlTable, read_toml
 
 from .data import (PHASE_INPUTS, Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
-                   read_table, split_indices, thin_webs)
+                   read_table, split_indices, thin_webs, uses_phases)
 from .model import CrackNet, ModelConfig, pinball
 
 CHECKPOINT_FORMAT = "crankcrack.model"
@@ -138,12 +138,16 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: thin_keep = {cfg.thin_keep} without thin_webs: name the webs to thin")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
-    if cfg.phase_inputs not in PHASE_INPUTS:
-        raise InputError(f"{path}: phase_inputs = {cfg.phase_inputs!r}: must be one of {', '.join(PHASE_INPUTS)}")
-    if cfg.phase_inputs != "none" and cfg.noise_augmentation > 0:
-        raise InputError(f"{path}: noise_augmentation > 0 with phase_inputs = {cfg.phase_inputs!r}: the re-measured "
-                         "records would keep their old phases (learn.data.lower_snr draws amplitudes only)")
+    _refuse_augmented_phases(cfg, f"{path}: ")
     return cfg
+
+
+def _refuse_augmented_phases(cfg: TrainConfig, where: str = "") -> None:
+    """Noise augmentation re-measures amplitudes only (learn.data.lower_snr): with phase inputs the
+    re-measured records would keep their old phases, so the pair is refused."""
+    if uses_phases(cfg.phase_inputs) and cfg.noise_augmentation > 0:
+        raise InputError(f"{where}noise_augmentation > 0 with phase_inputs = {cfg.phase_inputs!r}: the re-measured "
+                         "records would keep their old phases (learn.data.lower_snr draws amplitudes only)")
 
 
 def _losses(out, cracked, depth, web, cfg: TrainConfig, rpm=None):
@@ -199,6 +203,7 @@ def conformal_margin(q_low: np.ndarray, q_high: np.ndarray, y: np.ndarray, cover
 
 def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(), progress: bool = True) -> dict:
     """Train on ``data`` (a complete dataset file); write ``out_dir/model.pt`` and friends."""
+    _refuse_augmented_phases(cfg)  # a TrainConfig made in code, before any file is read or written
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
@@ -234,9 +239,6 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     del x_all
     raw = None
     if cfg.noise_augmentation > 0:
-        if cfg.phase_inputs != "none":  # as load_train_config refuses it, for a TrainConfig made in code
-            raise InputError(f"noise_augmentation > 0 with phase_inputs = {cfg.phase_inputs!r}: the re-measured "
-                             "records would keep their old phases (learn.data.lower_snr draws amplitudes only)")
         raw, noise_rms = read_spectra(data, table.index[tr])
         snr_floor = float(np.min(table.snr_db[tr]))  # re-measured between the split's lowest SNR and its own
         if not np.isfinite(snr_floor):
