@@ -31,7 +31,8 @@ from scipy.special import softmax
 
 from learn.evaluate import Scored, outputs_scored
 from learn.metrics import METRIC_KEYS
-from learn.train import conformal_margin, fit_temperature, predict
+from learn.calibration import conformal_margin, fit_temperature
+from learn.train import predict
 
 sys.path.insert(0, str(Path(__file__).parent))
 from model_metrics import run_inputs  # noqa: E402  (a sibling study script: one run's inputs, loaded once)

@@ -21,6 +21,7 @@ import numpy as np
 from simulate.errors import InputError
 from simulate.spectra import amplitude_spectrum
 
+from .calibration import depth_estimates
 from .data import Normalizer, model_inputs, uses_phases
 from .train import checkpoint_inputs, load_model, predict
 
@@ -126,15 +127,14 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     from scipy.special import expit
 
     prob = float(expit(out["presence"][0] / ckpt["temperature"]))
-    q = out["depth"][0]
-    margin = ckpt["depth_interval_margin"]
+    median, low, high = depth_estimates(out["depth"], ckpt["depth_interval_margin"])
     logits = out["location"][0]
     p_web = np.exp(logits - logits.max())
     p_web /= p_web.sum()
     order = np.argsort(p_web)[::-1][:top]
     trained = ckpt.get("training_rpm")  # absent from checkpoints written before it was stored
     return {"presence_probability": prob,
-            "depth_ratio": float(max(q[1], 0.0)), "depth_interval_90": [float(max(q[0] - margin, 0.0)), float(q[2] + margin)],
+            "depth_ratio": float(median[0]), "depth_interval_90": [float(low[0]), float(high[0])],
             "webs": [{"element": int(ckpt["web_elements"][i]), "probability": float(p_web[i])} for i in order],
             "rpm": rpm, "sample_rate_hz": fs, "cycles_used": int(math.floor(
                 min(v.size for v in signals.values()) / fs / (120.0 / rpm) + 1e-9)),

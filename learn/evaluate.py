@@ -30,6 +30,7 @@ import numpy as np
 
 from simulate.errors import InputError
 
+from .calibration import depth_estimates
 from .data import Normalizer, dataset_hash, read_features, read_table
 from .metrics import METRIC_KEYS, auc_subset, metric_set, pod_curve, with_intervals
 from .train import checkpoint_inputs, load_model, predict
@@ -84,13 +85,13 @@ def outputs_scored(out_val: dict, out_test: dict, healthy_val, temperature: floa
     """Network outputs (presence logit, depth quantiles, location scores) as every metric reads them:
     alarm when the presence logit exceeds the 1%-false-alarm level of the healthy validation samples,
     probability with the ``temperature``, depth = the median quantile, the 90% interval widened by
-    the split-conformal ``margin``, location = the top-1 web."""
+    the split-conformal ``margin`` (learn.calibration.depth_estimates), location = the top-1 web."""
     from scipy.special import expit
 
     thr = _alarm_threshold(out_val["presence"][healthy_val])
-    z, q = out_test["presence"], out_test["depth"]
-    return Scored(z, z > thr, expit(z / temperature), np.maximum(q[:, 1], 0.0),
-                  (np.maximum(q[:, 0] - margin, 0.0), q[:, 2] + margin), out_test["location"].argmax(1))
+    z = out_test["presence"]
+    median, low, high = depth_estimates(out_test["depth"], margin)
+    return Scored(z, z > thr, expit(z / temperature), median, (low, high), out_test["location"].argmax(1))
 
 
 def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path, resamples: int = 200,

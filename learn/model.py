@@ -10,7 +10,9 @@ shipped config); they are flattened, not pooled, because *which* line carries en
 Heads:
 - presence: one logit (crack present);
 - depth: three quantiles (5%, 50%, 95%) of a/h, trained with the pinball loss on cracked samples;
-  split-conformal calibration on the validation split widens [q05, q95] to a 90% interval;
+  split-conformal calibration on the validation split widens [q05, q95] to a 90% interval
+  (a study option, ``depth_per_web``: a set of three for each web, the true web's trained and the
+  top-1 web's reported, or with ``depth_mixture`` the sets weighted by the location probabilities);
 - location: logits over the protocol's webs (the 8 pin-side webs by default), cracked samples.
 """
 
@@ -37,6 +39,8 @@ class ModelConfig:
     hz_rows: int = 0  # > 0: the last rows are a fixed-Hz grid (learn.data.hz_view), read by a branch of their own
     speed_adversary: bool = False  # a head guessing the speed, which the trunk learns to confuse (training only)
     linear_presence: bool = False  # add a linear function of the whole (normalised) input to the presence logit
+    depth_per_web: bool = False  # depth quantiles of their own for each web: the true web's trained, the top-1 web's reported
+    depth_mixture: bool = False  # with depth_per_web: report and train the webs' quantiles weighted by the location probabilities
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -63,7 +67,10 @@ class CrackNet(nn.Module):
         # presence logit lets the network keep that part of the evidence linear. A study option: it
         # halves one seed's drop but costs detection at the trained speeds (docs/classifier.md).
         self.presence_linear = nn.Linear(cfg.channels * cfg.half_orders, 1) if cfg.linear_presence else None
-        self.depth = nn.Linear(cfg.hidden, len(QUANTILES))
+        # With depth_per_web, one set of quantiles for each web: a study of whether the end webs'
+        # deep cracks need a sizing of their own (docs/classifier.md, "Depth: a line per web, a
+        # head per web"; not shipped).
+        self.depth = nn.Linear(cfg.hidden, len(QUANTILES) * (cfg.webs if cfg.depth_per_web else 1))
         self.location = nn.Linear(cfg.hidden, cfg.webs)
         # Adversarial training with the speed as the domain: this head learns to read the speed
         # from the shared features, and the trunk learns to make it guess the mean speed (the
@@ -83,14 +90,23 @@ class CrackNet(nn.Module):
     def forward(self, x: torch.Tensor, rpm: torch.Tensor) -> dict[str, torch.Tensor]:
         h = self._flat(x)
         h = self.trunk(torch.cat([h, rpm[:, None]], dim=1) if self.cfg.use_rpm else h)
-        q = self.depth(h)
+        q = self.depth(h).view(h.shape[0], -1, len(QUANTILES))
         # Quantiles in order by construction: q50, then non-negative offsets either side.
-        mid = q[:, 1]
-        depth = torch.stack([mid - nn.functional.softplus(q[:, 0]), mid, mid + nn.functional.softplus(q[:, 2])], 1)
+        mid = q[..., 1]
+        depth = torch.stack([mid - nn.functional.softplus(q[..., 0]), mid, mid + nn.functional.softplus(q[..., 2])], -1)
         presence = self.presence(h)[:, 0]
         if self.presence_linear is not None:
             presence = presence + self.presence_linear(x.flatten(1))[:, 0]
-        out = {"presence": presence, "depth": depth, "location": self.location(h)}
+        location = self.location(h)
+        if self.cfg.depth_per_web and self.cfg.depth_mixture:
+            # Weighted by the location head's probabilities (held fixed: the depth loss must not
+            # move where the crack is placed), so a crack that cannot be placed is sized by a blend.
+            out = {"depth": torch.einsum("nw,nwq->nq", torch.softmax(location.detach(), 1), depth)}
+        elif self.cfg.depth_per_web:
+            out = {"depth_per_web": depth, "depth": depth[torch.arange(h.shape[0]), location.argmax(1)]}
+        else:
+            out = {"depth": depth[:, 0]}
+        out.update(presence=presence, location=location)
         if self.speed is not None:
             # The head's guess from features it cannot change (its own loss), and its guess with its
             # weights frozen, whose gradient reaches only the trunk (the confusion loss).

@@ -23,9 +23,9 @@ the rate still 63–93% of its start; the short schedule with the average scores
 against 3.67 on validation and 3.33 against 3.49 on the 30 dB set, the other figures unchanged
 (docs/classifier.md, "The schedule run to its end, and its weights averaged").
 
-After training, on the validation split only: a temperature for the presence logit (calibration,
-Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized quantile
-regression, Romano et al. 2019). The checkpoint holds plain tensors and numbers only — state_dict,
+After training, on the validation split only (learn.calibration): a temperature for the presence
+logit (Guo et al. 2017) and the split-conformal margin of the 90% depth interval (conformalized
+quantile regression, Romano et al. 2019). The checkpoint holds plain tensors and numbers only — state_dict,
 model config, normaliser, calibration, the dataset's hash and schema version — never a pickled
 object; it loads with ``torch.load(weights_only=True)``.
 """
@@ -50,6 +50,7 @@ from simulate.healthy_table import load_table
 from simulate.numerics import numerics_report, unpinned_kernels
 from simulate.tomlread import Table as TomlTable, read_toml
 
+from .calibration import conformal_margin, fit_temperature
 from .data import (PHASE_INPUTS, Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
                    read_table, split_indices, thin_webs, uses_phases)
 from .model import CrackNet, ModelConfig, pinball
@@ -85,6 +86,8 @@ class TrainConfig:
     healthy_table: str | None = None  # `crankcrack healthy-table` file: add lines relative to the nominal healthy engine
     noise_augmentation: float = 0.0  # per epoch, this share of the training samples re-measured at a lower SNR (learn.data.lower_snr)
     linear_presence: bool = False  # learn.model.ModelConfig.linear_presence: a linear path beside the network for presence
+    depth_per_web: bool = False  # learn.model.ModelConfig.depth_per_web: depth quantiles of their own for each web
+    depth_mixture: bool = False  # learn.model.ModelConfig.depth_mixture: ... weighted by the location probabilities
     thin_webs: tuple[int, ...] = ()  # studies: of the cracked training samples at these crack elements ...
     thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
     average_last: int = 10  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
@@ -103,7 +106,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
                     "weight_speed_adversary", "noise_augmentation"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
-        for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm", "linear_presence"):
+        for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm", "linear_presence", "depth_per_web",
+                    "depth_mixture"):
             flag = t.raw(key, getattr(d, key), "true or false")
             if not isinstance(flag, bool):
                 raise t.fail(key, "must be true or false")
@@ -138,6 +142,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: thin_keep = {cfg.thin_keep} without thin_webs: name the webs to thin")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
+    if cfg.depth_mixture and not cfg.depth_per_web:
+        raise InputError(f"{path}: depth_mixture = true without depth_per_web = true: no per-web depths to weight")
     _refuse_augmented_phases(cfg, f"{path}: ")
     return cfg
 
@@ -156,7 +162,9 @@ def _losses(out, cracked, depth, web, cfg: TrainConfig, rpm=None):
     bce = nn.functional.binary_cross_entropy_with_logits(out["presence"], cracked)
     m = cracked > 0.5
     if m.any():
-        dep = pinball(out["depth"][m], depth[m])
+        # A head per web is trained on the true web's quantiles (it reports the top-1 web's).
+        q = out["depth_per_web"][m, web[m]] if "depth_per_web" in out else out["depth"][m]
+        dep = pinball(q, depth[m])
         loc = nn.functional.cross_entropy(out["location"][m], web[m])
     else:
         dep = loc = torch.zeros(())
@@ -176,29 +184,6 @@ def predict(model: CrackNet, x: np.ndarray, rpm: np.ndarray, batch: int = 1024) 
     parts = [model(torch.from_numpy(x[i:i + batch]), torch.from_numpy(rpm[i:i + batch]))
              for i in range(0, x.shape[0], batch)]
     return {k: torch.cat([p[k] for p in parts]).numpy() for k in parts[0]}
-
-
-def fit_temperature(logits: np.ndarray, labels: np.ndarray) -> float:
-    """The T minimising the validation NLL of sigmoid(logit / T) (1-D, bounded search)."""
-    from scipy.optimize import minimize_scalar
-
-    z, y = logits.astype(np.float64), labels.astype(np.float64)
-
-    def nll(log_t):
-        s = z / math.exp(log_t)
-        return float(np.mean(np.logaddexp(0.0, s) - y * s))
-
-    return float(math.exp(minimize_scalar(nll, bounds=(-3.0, 3.0), method="bounded").x))
-
-
-def conformal_margin(q_low: np.ndarray, q_high: np.ndarray, y: np.ndarray, coverage: float = 0.9) -> float:
-    """CQR margin: the ⌈(n+1)·coverage⌉-th smallest max(q_low − y, y − q_high)."""
-    scores = np.sort(np.maximum(q_low - y, y - q_high))
-    n = scores.size
-    if n == 0:
-        return 0.0
-    k = min(n, math.ceil((n + 1) * coverage)) - 1
-    return float(scores[k])
 
 
 def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(), progress: bool = True) -> dict:
@@ -249,7 +234,8 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     mcfg = ModelConfig(channels=x.shape[1], half_orders=x.shape[2], webs=len(table.web_elements),
                        width=cfg.width, hidden=cfg.hidden, dropout=cfg.dropout, bottleneck=cfg.bottleneck,
                        use_rpm=cfg.use_rpm, hz_rows=len(table.channels) if cfg.hz_view else 0,
-                       speed_adversary=cfg.weight_speed_adversary > 0, linear_presence=cfg.linear_presence)
+                       speed_adversary=cfg.weight_speed_adversary > 0, linear_presence=cfg.linear_presence,
+                       depth_per_web=cfg.depth_per_web, depth_mixture=cfg.depth_mixture)
     model = CrackNet(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)

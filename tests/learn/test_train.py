@@ -11,7 +11,7 @@ import torch
 from learn.data import Normalizer, SpectraDataset, read_features, read_table, split_indices
 from learn.evaluate import evaluate
 from learn.metrics import METRIC_KEYS
-from learn.train import TrainConfig, conformal_margin, fit_temperature, load_model, predict, train
+from learn.train import TrainConfig, load_model, predict, train
 from simulate.cli import main
 from simulate.errors import InputError
 from simulate.generate import generate
@@ -154,16 +154,6 @@ def test_a_band_fixed_in_hz_trains_evaluates_and_is_not_mixed_with_another_band(
         evaluate(tmp_path / "run" / "model.pt", learnable, tmp_path / "eval2", resamples=10, progress=False)
 
 
-def test_calibration_helpers_against_closed_forms():
-    rng = np.random.default_rng(0)
-    z = rng.standard_normal(20000) * 3.0
-    y = (rng.uniform(size=z.size) < 1 / (1 + np.exp(-z / 2.0))).astype(float)  # true temperature 2
-    assert fit_temperature(z, y) == pytest.approx(2.0, rel=0.05)
-    lo, hi, truth = np.zeros(999), np.zeros(999), np.arange(1, 1000) / 1000.0
-    # scores = truth: the ⌈(n+1)·0.9⌉-th smallest of 0.001..0.999 is 0.900
-    assert conformal_margin(lo, hi, truth, 0.9) == pytest.approx(0.9)
-
-
 def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
     foreign = tmp_path / "foreign.h5"
     with h5py.File(foreign, "w") as f:
@@ -187,8 +177,8 @@ def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
     from learn.train import CHECKPOINT_FORMAT, CHECKPOINT_VERSION
 
     torch.save({"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "state_dict": {},
-                "model_config": {"channels": 12, "half_orders": 80, "webs": 2, "depth_per_web": False}}, not_model)
-    with pytest.raises(InputError, match="model option.*depth_per_web"):
+                "model_config": {"channels": 12, "half_orders": 80, "webs": 2, "depth_per_cylinder": False}}, not_model)
+    with pytest.raises(InputError, match="model option.*depth_per_cylinder"):
         load_model(not_model)
     bad_cfg = tmp_path / "t.toml"
     bad_cfg.write_text("epoch = 3\n")
@@ -237,6 +227,10 @@ def test_shipped_training_configs_load():
     assert load_train_config(configs / "train_speed_extrapolation_amplitudes.toml") == dataclasses.replace(
         load_train_config(configs / "train_speed_extrapolation.toml"), phase_inputs="none")
     assert speed == dataclasses.replace(default, rpm_max_train=2400.0, epochs=3)
+    # A head per web (docs/classifier.md, "Depth: a line per web, a head per web"): the shipped config plus it.
+    assert load_train_config(configs / "train_depth_per_web.toml") == dataclasses.replace(default, depth_per_web=True)
+    assert load_train_config(configs / "train_depth_mixture.toml") == dataclasses.replace(
+        default, depth_per_web=True, depth_mixture=True)
 
 
 def test_linear_presence_adds_an_affine_function_of_the_whole_input_to_the_presence_logit_only():
@@ -629,3 +623,61 @@ def test_phase_inputs_train_are_checkpointed_reach_diagnose_and_need_a_file_with
     cfg.write_text('phase_inputs = "polar"\n')
     assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(cfg)]) == 2
     assert "phase_inputs" in capsys.readouterr().err
+
+
+
+def test_depth_per_web_reports_the_top_web_quantiles_and_trains_only_the_true_webs():
+    """ModelConfig.depth_per_web: one ordered set of depth quantiles for each web; the reported
+    depth is the set of the web the location head ranks first, and the pinball loss reaches only
+    the true web's outputs of the depth layer. Off, the head is the three quantiles of before."""
+    from learn.model import CrackNet, ModelConfig
+    from learn.train import _losses
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(channels=12, half_orders=80, webs=4, width=4, hidden=16, use_rpm=False, depth_per_web=True)
+    net = CrackNet(cfg).eval()
+    x, r = torch.randn(6, 12, 80), torch.zeros(6)
+    out = net(x, r)
+    per_web = out["depth_per_web"]
+    assert per_web.shape == (6, 4, 3) and torch.all(per_web[..., 0] <= per_web[..., 1])
+    assert torch.all(per_web[..., 1] <= per_web[..., 2])
+    top = out["location"].argmax(1)
+    assert torch.equal(out["depth"], per_web[torch.arange(6), top])
+    cracked = torch.tensor([1.0, 1.0, 0.0, 1.0, 0.0, 1.0])
+    web = torch.tensor([2, 0, 0, 2, 3, 0])
+    _, parts = _losses(out, cracked, torch.full((6,), 0.2), web, TrainConfig(weight_presence=0, weight_location=0))
+    loss, _ = _losses(out, cracked, torch.full((6,), 0.2), web,
+                      TrainConfig(weight_presence=0, weight_depth=1, weight_location=0))
+    net.zero_grad()
+    loss.backward()
+    rows = net.depth.weight.grad.abs().sum(1).view(4, 3)  # (web, quantile) rows of the depth layer
+    assert torch.all(rows[[0, 2]] > 0) and torch.all(rows[[1, 3]] == 0)  # webs 0 and 2 hold the cracks
+    from learn.model import pinball
+    expected = pinball(per_web[[0, 1, 3, 5], [2, 0, 2, 0]], torch.full((4,), 0.2))
+    assert parts["depth"] == pytest.approx(expected.item())
+    plain = CrackNet(ModelConfig(channels=12, half_orders=80, webs=4, width=4, hidden=16, use_rpm=False))
+    assert plain.depth.out_features == 3 and "depth_per_web" not in plain(x, r)
+    # depth_mixture: the webs' quantiles weighted by the location probabilities, which the depth
+    # loss leaves alone (the location layer gets no gradient from it).
+    torch.manual_seed(0)
+    mix = CrackNet(dataclasses.replace(cfg, depth_mixture=True)).eval()
+    torch.manual_seed(0)
+    same = CrackNet(cfg).eval()  # the same weights: the option adds no parameter
+    out_m, out_s = mix(x, r), same(x, r)
+    p = torch.softmax(out_s["location"], 1)
+    assert torch.allclose(out_m["depth"], (p[:, :, None] * out_s["depth_per_web"]).sum(1), atol=1e-6)
+    loss, _ = _losses(out_m, cracked, torch.full((6,), 0.2), web,
+                      TrainConfig(weight_presence=0, weight_depth=1, weight_location=0))
+    mix.zero_grad()
+    loss.backward()
+    assert mix.location.weight.grad is None or torch.all(mix.location.weight.grad == 0)
+    assert torch.all(mix.depth.weight.grad.abs().sum(1) > 0)  # every web's quantiles are trained
+
+
+def test_depth_mixture_needs_depth_per_web(tmp_path):
+    from learn.train import load_train_config
+
+    cfg = tmp_path / "m.toml"
+    cfg.write_text("depth_mixture = true\n")
+    with pytest.raises(InputError, match="depth_mixture = true without depth_per_web"):
+        load_train_config(cfg)
