@@ -19,7 +19,11 @@ out-of-fold validation quantiles.
 
     python benchmarks/depth_calibration.py RUN_DIR/model.pt [TEST.h5]
 
-Result (docs/classifier.md, "Depth recalibrated per web"): no map lowers the MAE on validation.
+For a run trained with a head per web (`depth_per_web = true`), it also prints the network's sets
+weighted by its location probabilities and, as an oracle, the true web's set.
+
+Result (docs/classifier.md, "Depth: a line per web, a head per web"): no map lowers the MAE on
+validation.
 """
 
 import argparse
@@ -98,6 +102,21 @@ def main():
     print(f"{args.model}: validation split, {int(c.sum())} cracked simulations")
     raw_margin = conformal_margin(qv[:, 0], qv[:, 2], yv)
     show("raw", qv, raw_margin, yv, true_v, elements)
+    err = 100.0 * (np.maximum(qv[:, 1], 0.0) - yv)
+    print("  error percentiles 5/25/50/75/95 (points), a/h ≥ 20%, and the share beyond 10 points:")
+    for i, e in enumerate(elements):
+        m = (true_v == i) & (yv >= 0.2)
+        print(f"    web {e:2d}: " + " / ".join(f"{v:+.1f}" for v in np.percentile(err[m], [5, 25, 50, 75, 95]))
+              + f", {100 * np.mean(np.abs(err[m]) > 10):.0f}%")
+    if "depth_per_web" in pv:  # a run with a head per web (depth_per_web): its sets read two other ways
+        from scipy.special import softmax
+
+        sets = pv["depth_per_web"][c]
+        blend = np.einsum("nw,nwq->nq", softmax(pv["location"][c], axis=1), sets)
+        show("sets weighted by location", blend, conformal_margin(blend[:, 0], blend[:, 2], yv), yv, true_v, elements)
+        oracle = sets[np.arange(yv.size), true_v]
+        show("true web's set (an oracle)", oracle, conformal_margin(oracle[:, 0], oracle[:, 2], yv), yv, true_v,
+             elements)
     half = np.random.default_rng(0).permutation(yv.size) % 2 == 0
     margins = {}
     for kind in KINDS:

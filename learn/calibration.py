@@ -6,7 +6,7 @@
   quantile regression, Romano et al. 2019).
 
 (A line per predicted web mapping the depth quantiles, fitted on validation, was tried and does
-not lower the depth error: docs/classifier.md, "Depth recalibrated per web";
+not lower the depth error: docs/classifier.md, "Depth: a line per web, a head per web";
 benchmarks/depth_calibration.py.)
 """
 
