@@ -142,15 +142,16 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: thin_keep = {cfg.thin_keep} without thin_webs: name the webs to thin")
     if not 0 <= cfg.dropout < 1:
         raise InputError(f"{path}: dropout = {cfg.dropout}: must be in [0, 1)")
-    if cfg.depth_mixture and not cfg.depth_per_web:
-        raise InputError(f"{path}: depth_mixture = true without depth_per_web = true: no per-web depths to weight")
-    _refuse_augmented_phases(cfg, f"{path}: ")
+    _refuse_option_clashes(cfg, f"{path}: ")
     return cfg
 
 
-def _refuse_augmented_phases(cfg: TrainConfig, where: str = "") -> None:
-    """Noise augmentation re-measures amplitudes only (learn.data.lower_snr): with phase inputs the
-    re-measured records would keep their old phases, so the pair is refused."""
+def _refuse_option_clashes(cfg: TrainConfig, where: str = "") -> None:
+    """Pairs of options that cannot work together, for configs loaded or made in code. Noise
+    augmentation re-measures amplitudes only (learn.data.lower_snr): with phase inputs the
+    re-measured records would keep their old phases. depth_mixture weights per-web depths."""
+    if cfg.depth_mixture and not cfg.depth_per_web:
+        raise InputError(f"{where}depth_mixture = true without depth_per_web = true: no per-web depths to weight")
     if uses_phases(cfg.phase_inputs) and cfg.noise_augmentation > 0:
         raise InputError(f"{where}noise_augmentation > 0 with phase_inputs = {cfg.phase_inputs!r}: the re-measured "
                          "records would keep their old phases (learn.data.lower_snr draws amplitudes only)")
@@ -188,7 +189,7 @@ def predict(model: CrackNet, x: np.ndarray, rpm: np.ndarray, batch: int = 1024) 
 
 def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(), progress: bool = True) -> dict:
     """Train on ``data`` (a complete dataset file); write ``out_dir/model.pt`` and friends."""
-    _refuse_augmented_phases(cfg)  # a TrainConfig made in code, before any file is read or written
+    _refuse_option_clashes(cfg)  # a TrainConfig made in code, before any file is read or written
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)

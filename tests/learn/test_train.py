@@ -674,10 +674,13 @@ def test_depth_per_web_reports_the_top_web_quantiles_and_trains_only_the_true_we
     assert torch.all(mix.depth.weight.grad.abs().sum(1) > 0)  # every web's quantiles are trained
 
 
-def test_depth_mixture_needs_depth_per_web(tmp_path):
+def test_depth_mixture_needs_depth_per_web(learnable, tmp_path):
     from learn.train import load_train_config
 
     cfg = tmp_path / "m.toml"
     cfg.write_text("depth_mixture = true\n")
     with pytest.raises(InputError, match="depth_mixture = true without depth_per_web"):
         load_train_config(cfg)
+    with pytest.raises(InputError, match="depth_mixture = true without depth_per_web"):  # a config made in code
+        train(learnable, tmp_path / "r", dataclasses.replace(TINY, depth_mixture=True), progress=False)
+    assert not (tmp_path / "r").exists()
