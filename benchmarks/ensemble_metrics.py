@@ -18,7 +18,9 @@ Result (docs/classifier.md, "Past 25,000 engines"): the nineteenth session's two
 shipped config on the regenerated 25k acceptance file (one with the old kernels, one pinned),
 validation split: depth MAE 3.70 and 3.67 alone, 3.53 together; a90/95 22.8 / 22.6 → 22.6%; AUC
 a/h ≥ 10% 0.982 / 0.984 → 0.984; with the `train_short_cosine.toml` run (3.55) as a third: MAE
-3.42, a90/95 22.0%, AUC 0.985.
+3.42, a90/95 22.0%, AUC 0.985. Members of one config on one split differ in `crankcrack train
+--init-seed` ("The lines as phasors; runs that differ only in their start"): three runs of the
+shipped config, 30 dB set, depth MAE 2.92 / 3.05 / 3.04 alone, 2.72 together.
 """
 
 import argparse

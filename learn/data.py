@@ -115,7 +115,9 @@ def hz_view(levels: np.ndarray, rpm: np.ndarray, hz_step: float) -> np.ndarray:
     return grid
 
 
-PHASE_INPUTS = ("none", "cross_channel", "crank_angle")
+PHASE_INPUTS = ("none", "cross_channel", "crank_angle", "phasor")
+CRANK_REFERENCED = ("crank_angle", "phasor")  # modes whose phases are read against the cycle's start
+PHASOR_SCALE = 0.03  # phasor rows in units of 3% of the record-channel's RMS line: about its noise at 30 dB
 
 
 def uses_phases(mode: str | None) -> bool:
@@ -123,20 +125,33 @@ def uses_phases(mode: str | None) -> bool:
     return mode not in (None, "none")
 
 
-def phase_rows(phases: np.ndarray, mode: str) -> np.ndarray:
+def phase_rows(phases: np.ndarray, mode: str, amplitudes: np.ndarray | None = None) -> np.ndarray:
     """Phase inputs (n, rows, K) from the lines' phases (n, c, K) (a ``--store-phases`` file's
     ``spectra_phase``): cos and sin of each angle, so that the wrap at ±π is no edge.
 
     ``cross_channel``: each channel's phase against the first channel's at the same line,
     φ_c(k) − φ_0(k), c = 1..c−1 — a time shift of the record moves every channel's line k alike, so
     these need no crank-angle reference, only simultaneous channels. ``crank_angle``: each line's
-    phase against the cycle's start, φ_c(k) (a once-per-cycle reference mark on the engine). NaN
-    (a line outside the band) stays NaN."""
+    phase against the cycle's start, φ_c(k) (a once-per-cycle reference mark on the engine).
+    ``phasor``: each line as the complex number A e^{iφ_c(k)} against the cycle's start, rows
+    asinh(A cos φ / s) and asinh(A sin φ / s) with s = PHASOR_SCALE × the record-channel's RMS
+    line (needs ``amplitudes`` (n, c, K)): a crack's contribution δ adds to the healthy phasor H,
+    and near and below s the rows are that sum itself, where a log amplitude sees only the part of
+    δ in phase with H (docs/classifier.md, "The lines as phasors"); far above s they are signed logs.
+    A gain on a channel cancels in A / s. NaN (a line outside the band) stays NaN."""
     phases = np.asarray(phases, np.float64)
     if mode == "cross_channel":
         angle = phases[:, 1:] - phases[:, :1]
     elif mode == "crank_angle":
         angle = phases
+    elif mode == "phasor":
+        if amplitudes is None:
+            raise InputError("phase_inputs = 'phasor' needs the lines' amplitudes beside their phases")
+        a = np.asarray(amplitudes, np.float64)
+        scale = PHASOR_SCALE * np.sqrt(np.nanmean(a * a, axis=-1, keepdims=True))
+        z = a / np.maximum(scale, 1e-300)
+        return np.concatenate([np.arcsinh(z * np.cos(phases)), np.arcsinh(z * np.sin(phases))],
+                              axis=1).astype(np.float32)
     else:
         raise InputError(f"phase_inputs = {mode!r}: must be one of {', '.join(PHASE_INPUTS)}")
     return np.concatenate([np.cos(angle), np.sin(angle)], axis=1).astype(np.float32)
@@ -144,7 +159,8 @@ def phase_rows(phases: np.ndarray, mode: str) -> np.ndarray:
 
 def phase_row_count(channels: int, mode: str | None) -> int:
     """Rows of :func:`phase_rows` for ``channels`` channels (0 without phase inputs)."""
-    return 0 if not uses_phases(mode) else {"cross_channel": 2 * (channels - 1), "crank_angle": 2 * channels}[mode]
+    return 0 if not uses_phases(mode) else {"cross_channel": 2 * (channels - 1), "crank_angle": 2 * channels,
+                                                 "phasor": 2 * channels}[mode]
 
 
 def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=None,
@@ -174,7 +190,7 @@ def model_inputs(spectra: np.ndarray, relative: bool = True, table=None, rpm=Non
     if uses_phases(phases):
         if line_phases is None:
             raise InputError(f"phase_inputs = {phases!r} needs the lines' phases (a --store-phases dataset)")
-        rows.append(phase_rows(line_phases, phases))
+        rows.append(phase_rows(line_phases, phases, spectra))
     if hz_step is not None:
         rows.append(hz_view(rel, rpm, hz_step))
     return rows[0] if len(rows) == 1 else np.concatenate(rows, axis=-2)

@@ -22,7 +22,7 @@ from simulate.errors import InputError
 from simulate.spectra import amplitude_spectrum
 
 from .calibration import depth_estimates
-from .data import Normalizer, model_inputs, uses_phases
+from .data import CRANK_REFERENCED, Normalizer, model_inputs, uses_phases
 from .train import checkpoint_inputs, load_model, predict
 
 POINTS_PER_LINE = 8  # resampled points per period of the top line (the generator stores 8K per cycle)
@@ -113,11 +113,11 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     model, ckpt = load_model(model_path)
     signals, fs = read_signal_file(signal_path)
     inputs = checkpoint_inputs(ckpt, model_path)
-    # Crank-angle phases need the record to start at cycle angle 0 (a once-per-cycle mark): its
+    # Crank-angle phases and phasors need the record to start at cycle angle 0 (a once-per-cycle mark): its
     # first whole cycles are read; cross-channel phases and amplitudes take the last ones.
     with_phases = uses_phases(inputs["phases"])
     lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
-                           int(ckpt.get("band_min_lines", 0)), with_phases, inputs["phases"] == "crank_angle")
+                           int(ckpt.get("band_min_lines", 0)), with_phases, inputs["phases"] in CRANK_REFERENCED)
     lines, phases = lines if with_phases else (lines, None)
     norm = Normalizer.from_state(ckpt["normalizer"])
     x, r = norm.apply(model_inputs(lines[None], rpm=np.array([rpm], float), **inputs,

@@ -67,6 +67,7 @@ class TrainConfig:
     weight_decay: float = 1e-4
     patience: int = 8  # epochs without a better validation loss before stopping
     seed: int = 0
+    init_seed: int | None = None  # initialisation, dropout and batch order; None: ``seed`` (which always draws the split)
     weight_presence: float = 1.0
     weight_depth: float = 300.0
     weight_location: float = 3.0
@@ -91,7 +92,7 @@ class TrainConfig:
     thin_webs: tuple[int, ...] = ()  # studies: of the cracked training samples at these crack elements ...
     thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
     average_last: int = 10  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
-    phase_inputs: str = "crank_angle"  # none | cross_channel | crank_angle: the lines' phases as inputs (learn.data.phase_rows; a --store-phases file)
+    phase_inputs: str = "crank_angle"  # none | cross_channel | crank_angle | phasor: the lines' phases as inputs (learn.data.phase_rows; a --store-phases file)
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -116,6 +117,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
             values["rpm_max_train"] = t.number("rpm_max_train", positive=True)
         if t.has("train_samples"):
             values["train_samples"] = t.integer("train_samples", minimum=1)
+        if t.has("init_seed"):
+            values["init_seed"] = t.integer("init_seed", minimum=0)
         if t.has("thin_webs"):
             webs = t.raw("thin_webs", kind="a list of crack element numbers")
             if not (isinstance(webs, list) and webs and all(isinstance(w, int) and not isinstance(w, bool) for w in webs)):
@@ -193,7 +196,9 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
+    # Runs that differ only in init_seed share their split: members of one ensemble (benchmarks/ensemble_metrics.py).
+    init_seed = cfg.seed if cfg.init_seed is None else cfg.init_seed
+    torch.manual_seed(init_seed)
     started = time.perf_counter()
     unpinned = unpinned_kernels()
     if unpinned and progress:
@@ -240,7 +245,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     model = CrackNet(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
-    gen = torch.Generator().manual_seed(cfg.seed)
+    gen = torch.Generator().manual_seed(init_seed)
     tensors = [torch.from_numpy(a) for a in (x, rpm, cracked, depth)] + [torch.from_numpy(web.astype(np.int64))]
     best, best_loss, best_epoch, history, stale = None, math.inf, -1, [], 0
     averaged, averaged_epochs = None, None  # the running mean of the last cfg.average_last epochs' weights

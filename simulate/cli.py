@@ -54,6 +54,13 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _nonnegative_int(text: str) -> int:
+    value = _parsed(text, int, "an integer")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} must be ≥ 0")
+    return value
+
+
 # ----------------------------------------------------------------------------- modes
 
 
@@ -693,7 +700,7 @@ def _cmd_healthy_table(args) -> int:
 def _cmd_train(args) -> int:
     from learn.train import load_train_config, train
 
-    cfg = load_train_config(args.config, epochs=args.epochs, seed=args.seed,
+    cfg = load_train_config(args.config, epochs=args.epochs, seed=args.seed, init_seed=args.init_seed,
                             healthy_table=str(Path(args.healthy_table).resolve()) if args.healthy_table else None)
     summary = train(args.data, args.out, cfg, progress=not args.quiet)
     if args.json:
@@ -925,6 +932,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", metavar="TOML", help="training settings (learn/train.py: TrainConfig)")
     p.add_argument("--epochs", type=_positive_int, help="override the config's epochs")
     p.add_argument("--seed", type=int, help="override the config's seed (split, initialisation, batches)")
+    p.add_argument("--init-seed", type=_nonnegative_int,
+                   help="initialisation, dropout and batch order only; the split stays the seed's (ensemble members)")
     p.add_argument("--healthy-table", metavar="FILE.npz",
                    help="`crankcrack healthy-table` of the data's protocol: also feed the lines relative to it")
     p.add_argument("--quiet", action="store_true", help="no per-epoch progress on stderr")

@@ -164,3 +164,29 @@ def test_cross_channel_phases_do_not_see_a_time_shift_and_crank_angle_phases_do(
         model_inputs(spectra, True, phases="cross_channel")  # phases asked for, none given
     with pytest.raises(InputError, match="phase_inputs"):
         phase_rows(phases, "polar")
+
+
+def test_phasor_rows_are_each_line_as_a_complex_number_free_of_the_channel_gain():
+    """phase_inputs = phasor: rows asinh(A cos φ / s), asinh(A sin φ / s), s = PHASOR_SCALE × the
+    record-channel's RMS line. Undone by sinh they give back each line's phase exactly and its
+    power in units of s², whose mean over the band is 1/PHASOR_SCALE² (RMS definition); a sensor's
+    gain cancels; a line outside the band stays NaN; the record's amplitudes are required."""
+    from learn.data import PHASOR_SCALE, phase_row_count, phase_rows
+
+    rng = np.random.default_rng(7)
+    n, c, k = 3, 4, 60
+    amp = 10.0 ** rng.normal(-1.0, 1.0, (n, c, k))
+    phases = rng.uniform(-np.pi, np.pi, (n, c, k))
+    amp[:, :, 50:] = phases[:, :, 50:] = np.nan
+    rows = phase_rows(phases, "phasor", amp)
+    assert rows.shape == (n, phase_row_count(c, "phasor"), k) == (n, 2 * c, k)
+    re, im = np.sinh(rows[:, :c, :50].astype(float)), np.sinh(rows[:, c:, :50].astype(float))
+    assert np.allclose(np.angle(np.exp(1j * (np.arctan2(im, re) - phases[..., :50]))), 0.0, atol=1e-5)
+    power = re ** 2 + im ** 2
+    assert np.allclose(power.mean(axis=-1), 1.0 / PHASOR_SCALE ** 2, rtol=1e-4)
+    assert np.allclose(power / amp[..., :50] ** 2, power[..., :1] / amp[..., :1] ** 2, rtol=1e-4)
+    gain = np.array([1.0, 3.0, 0.01, 250.0])[None, :, None]
+    assert np.allclose(phase_rows(phases, "phasor", amp * gain), rows, atol=1e-5, equal_nan=True)
+    assert np.all(np.isnan(rows[..., 50:]))
+    with pytest.raises(InputError, match="amplitudes"):
+        phase_rows(phases, "phasor")

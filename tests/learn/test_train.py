@@ -11,7 +11,7 @@ import torch
 from learn.data import Normalizer, SpectraDataset, read_features, read_table, split_indices
 from learn.evaluate import evaluate
 from learn.metrics import METRIC_KEYS
-from learn.train import TrainConfig, load_model, predict, train
+from learn.train import TrainConfig, load_model, load_train_config, predict, train
 from simulate.cli import main
 from simulate.errors import InputError
 from simulate.generate import generate
@@ -95,6 +95,29 @@ def test_same_data_and_seed_give_identical_weights(run, learnable, tmp_path):
     b = torch.load(tmp_path / "model.pt", weights_only=True)["state_dict"]
     assert again["best_epoch"] == run[1]["best_epoch"]
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_init_seed_keeps_the_split_and_changes_the_weights(run, learnable, tmp_path):
+    """Members of an ensemble: init_seed draws the initialisation, dropout and batch order, the
+    split stays the one ``seed`` draws; init_seed = seed is the run without it, bit for bit."""
+    base = np.load(run[0] / "split.npz")
+    train(learnable, tmp_path / "same", dataclasses.replace(TINY, init_seed=TINY.seed), progress=False)
+    train(learnable, tmp_path / "other", dataclasses.replace(TINY, init_seed=TINY.seed + 7), progress=False)
+    a = torch.load(run[0] / "model.pt", weights_only=True)["state_dict"]
+    for name, equal in (("same", True), ("other", False)):
+        split = np.load(tmp_path / name / "split.npz")
+        assert all(np.array_equal(base[k], split[k]) for k in ("train", "validation", "test"))
+        b = torch.load(tmp_path / name / "model.pt", weights_only=True)["state_dict"]
+        assert all(torch.equal(a[k], b[k]) for k in a) == equal
+    toml = tmp_path / "member.toml"
+    toml.write_text("init_seed = 3\n")
+    assert load_train_config(toml).init_seed == 3 and load_train_config(toml).seed == 0
+    toml.write_text("init_seed = -1\n")
+    with pytest.raises(InputError, match="init_seed"):
+        load_train_config(toml)
+    with pytest.raises(SystemExit) as exc:  # the CLI's override: refused by argparse, exit code 2
+        main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--init-seed", "-1"])
+    assert exc.value.code == 2
 
 
 def test_evaluate_writes_every_metric_with_intervals_and_figures(run, learnable, tmp_path):
@@ -229,6 +252,8 @@ def test_shipped_training_configs_load():
     assert speed == dataclasses.replace(default, rpm_max_train=2400.0, epochs=3)
     # A head per web (docs/classifier.md, "Depth: a line per web, a head per web"): the shipped config plus it.
     assert load_train_config(configs / "train_depth_per_web.toml") == dataclasses.replace(default, depth_per_web=True)
+    # Each line as a complex number (docs/classifier.md, "The lines as phasors; ..."): the shipped config plus it.
+    assert load_train_config(configs / "train_phasor.toml") == dataclasses.replace(default, phase_inputs="phasor")
     assert load_train_config(configs / "train_depth_mixture.toml") == dataclasses.replace(
         default, depth_per_web=True, depth_mixture=True)
 
@@ -593,9 +618,11 @@ def test_phase_inputs_train_are_checkpointed_reach_diagnose_and_need_a_file_with
     np.savez(tmp_path / "start.npz", sample_rate_hz=fs, **{c: np.tile(sig[i], 3) for i, c in enumerate(channels)})
     # Both modes through diagnose: the generator's own lines and phases through the checkpoint's inputs
     # give the same probability (crank-angle phases from a record that starts at cycle angle 0).
-    crank = tmp_path / "crank"
+    crank, phasor = tmp_path / "crank", tmp_path / "phasor"
     train(learnable, crank, dataclasses.replace(TINY, epochs=3, phase_inputs="crank_angle"), progress=False)
-    for run, mode, rec in ((out, "cross_channel", "rec.npz"), (crank, "crank_angle", "start.npz")):
+    train(learnable, phasor, dataclasses.replace(TINY, epochs=3, phase_inputs="phasor"), progress=False)
+    for run, mode, rec in ((out, "cross_channel", "rec.npz"), (crank, "crank_angle", "start.npz"),
+                           (phasor, "phasor", "start.npz")):
         assert main(["diagnose", "--model", str(run / "model.pt"), "--signal", str(tmp_path / rec),
                      "--rpm", str(rpm), "--json"]) == 0
         prob = json.loads(capsys.readouterr().out)["presence_probability"]
