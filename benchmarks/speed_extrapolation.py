@@ -14,7 +14,12 @@ samples above rpm_max_train, whatever the seed), so the logits line up sample by
 (2026-12-18, fifteenth session; the shipped config's four seeds, docs/classifier.md "The four
 seeds as one model, and snapshots of one run"): the ensemble of four loses 0.020 against the
 single random-split model — but at four times the training time, and against one random-split
-model, not an ensemble of its own.
+model, not an ensemble of its own. ``--random-members RUN.pt ...`` gives it one: more random-split runs
+of the first one's split (`crankcrack train --init-seed`), their mean presence logit the reference, so
+that an ensemble is set against an ensemble of the same size (docs/classifier.md, "The lines as
+phasors; runs that differ only in their start").
+
+    python benchmarks/speed_extrapolation.py RANDOM/model.pt SPEED_0/model.pt SPEED_1/model.pt --random-members RANDOM_1/model.pt
 """
 
 import argparse
@@ -48,8 +53,19 @@ def main():
     p.add_argument("random_split_model")
     p.add_argument("speed_split_models", nargs="+", metavar="speed_split_model")
     p.add_argument("--bootstrap", type=int, default=0, metavar="N")
+    p.add_argument("--random-members", nargs="+", default=[], metavar="RUN.pt",
+                   help="more random-split runs of the first one's split: the reference is their mean logit")
     args = p.parse_args()
-    t, pos, s, _ = test_scores(args.random_split_model)
+    t, pos, s, ck = test_scores(args.random_split_model)
+    if args.random_members:
+        members = [test_scores(m) for m in args.random_members]
+        for m, (_, pos_m, s_m, ck_m) in zip(args.random_members, members):
+            if ck_m["dataset_sha256"] != ck["dataset_sha256"] or not np.array_equal(pos_m, pos):
+                raise SystemExit(f"speed_extrapolation: {m} has another split than {args.random_split_model}")
+            print(f"  {m}: random split, its test split: AUC {auc10(t, pos, s_m)[0]:.4f}")
+        print(f"  {args.random_split_model}: random split, its test split: AUC {auc10(t, pos, s)[0]:.4f}")
+        print(f"the {len(members) + 1} random-split models' ensemble (mean presence logit) is the reference:")
+        s = np.mean([s] + [m[2] for m in members], axis=0)
     runs = [test_scores(m) for m in args.speed_split_models]
     t2, pos2, _, ck2 = runs[0]
     limit = ck2["train_config"]["rpm_max_train"]
