@@ -22,8 +22,7 @@ from simulate.errors import InputError
 from simulate.spectra import amplitude_spectrum
 
 from .calibration import depth_estimates
-from .data import CRANK_REFERENCED, Normalizer, model_inputs, uses_phases
-from .train import checkpoint_inputs, load_model, predict
+from .ensemble import load_predictor
 
 POINTS_PER_LINE = 8  # resampled points per period of the top line (the generator stores 8K per cycle)
 
@@ -110,20 +109,16 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
 
 
 def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
-    model, ckpt = load_model(model_path)
+    predictor = load_predictor(model_path)  # one run, or an ensemble of runs (learn.ensemble)
+    ckpt = predictor.ckpt
     signals, fs = read_signal_file(signal_path)
-    inputs = checkpoint_inputs(ckpt, model_path)
     # Crank-angle phases and phasors need the record to start at cycle angle 0 (a once-per-cycle mark): its
     # first whole cycles are read; cross-channel phases and amplitudes take the last ones.
-    with_phases = uses_phases(inputs["phases"])
+    needs = predictor.record_needs()
     lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
-                           int(ckpt.get("band_min_lines", 0)), with_phases, inputs["phases"] in CRANK_REFERENCED)
-    lines, phases = lines if with_phases else (lines, None)
-    norm = Normalizer.from_state(ckpt["normalizer"])
-    x, r = norm.apply(model_inputs(lines[None], rpm=np.array([rpm], float), **inputs,
-                                   line_phases=None if phases is None else phases[None]),
-                      np.array([rpm], float))
-    out = predict(model, x, r)
+                           int(ckpt.get("band_min_lines", 0)), needs["with_phases"], needs["from_start"])
+    lines, phases = lines if needs["with_phases"] else (lines, None)
+    out = predictor.outputs_from_lines(lines, phases, rpm)
     from scipy.special import expit
 
     prob = float(expit(out["presence"][0] / ckpt["temperature"]))
@@ -138,5 +133,6 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
             "webs": [{"element": int(ckpt["web_elements"][i]), "probability": float(p_web[i])} for i in order],
             "rpm": rpm, "sample_rate_hz": fs, "cycles_used": int(math.floor(
                 min(v.size for v in signals.values()) / fs / (120.0 / rpm) + 1e-9)),
+            "model_runs": len(predictor.members),  # 1, or the members of an ensemble
             "training_rpm_range": trained,
             "outside_training_speeds": None if trained is None else bool(not trained[0] <= rpm <= trained[1])}

@@ -32,8 +32,9 @@ from simulate.errors import InputError
 
 from .calibration import depth_estimates
 from .data import Normalizer, dataset_hash, read_features, read_table
+from .ensemble import load_predictor
 from .metrics import METRIC_KEYS, auc_subset, metric_set, pod_curve, with_intervals
-from .train import checkpoint_inputs, load_model, predict
+from .train import predict
 
 IN_BAND = 40
 SPEED_BINS = 6
@@ -102,7 +103,8 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
             print(f"[{time.perf_counter() - started:5.0f} s] {msg}", file=sys.stderr, flush=True)
 
     model_path, out_dir = Path(model_path), Path(out_dir)
-    model, ckpt = load_model(model_path)
+    predictor = load_predictor(model_path)  # one run, or an ensemble of runs on one split (learn.ensemble)
+    ckpt = predictor.ckpt
     run_dir = model_path.parent
     train_path = Path(ckpt["dataset_path"])
     split_file = run_dir / "split.npz"
@@ -135,14 +137,17 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
         test_pos = np.arange(len(test_table))
     say(f"evaluate: {test_pos.size} test simulations ({'the run’s test split' if same_file else 'whole file'}); "
         f"baselines on {tr.size} training simulations")
-    norm = Normalizer.from_state(ckpt["normalizer"])
-    inputs = checkpoint_inputs(ckpt, model_path)
-    x_train_all = read_features(train_path, train_table.index, **inputs)
-    x_test = read_features(data_path, test_table.index[test_pos], **inputs)
     n_ch = len(test_table.channels)
     # The baselines see the log lines (and rpm): the model's first rows, or, for a model that does
-    # not take them (absolute_levels = false), read again and standardised on the training split.
-    if inputs["absolute"]:
+    # not take them (absolute_levels = false) or an ensemble whose members read different inputs,
+    # read again and standardised on the training split.
+    features_val, features_test = {}, {}
+    if predictor.absolute_lines:
+        first = predictor.members[0]
+        x_train_all = read_features(train_path, train_table.index, **first.inputs)
+        x_test = read_features(data_path, test_table.index[test_pos], **first.inputs)
+        features_val[first.input_key()], features_test[first.input_key()] = x_train_all[va], x_test
+        norm = first.normalizer
         lines_train_all, lines_test = x_train_all[:, :n_ch], x_test[:, :n_ch]
         lines_norm = Normalizer(norm.mean[:n_ch], norm.std[:n_ch], norm.rpm_mean, norm.rpm_std)
     else:
@@ -156,9 +161,12 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     methods: dict[str, Scored] = {}
 
     # The model: calibrated probability, alarm at 1% false alarms on healthy validation samples.
-    xv, rv = norm.apply(x_train_all[va], train_table.rpm[va])
-    xt, rt = norm.apply(x_test, t["rpm"])
-    methods["model"] = model_scored(model, ckpt, xv, rv, ~train_table.cracked[va], xt, rt)
+    if len(predictor.members) > 1:
+        say(f"  model: an ensemble of {len(predictor.members)} runs")
+    out_val = predictor.outputs_from_file(train_path, train_table.index[va], train_table.rpm[va], features_val)
+    out_test = predictor.outputs_from_file(data_path, test_table.index[test_pos], t["rpm"], features_test)
+    methods["model"] = outputs_scored(out_val, out_test, ~train_table.cracked[va], ckpt["temperature"],
+                                      ckpt["depth_interval_margin"])
 
     # Baseline 1: R_c threshold on the best validation channel.
     rc_train, rc_test = crack_index_features(lines_train_all), crack_index_features(lines_test)

@@ -365,8 +365,9 @@ def checkpoint_inputs(ckpt: dict, model_path: str | Path = "model") -> dict:
             "phases": ckpt.get("phase_inputs", "none")}
 
 
-def load_model(path: str | Path) -> tuple[CrackNet, dict]:
-    """A checkpoint back into a model (eval mode) and its metadata; one-line errors otherwise."""
+def read_checkpoint(path: str | Path) -> dict:
+    """A crankcrack checkpoint's plain data (a single run's or an ensemble's), format and version
+    checked; one-line errors otherwise."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"--model {path}: no such file")
@@ -378,6 +379,11 @@ def load_model(path: str | Path) -> tuple[CrackNet, dict]:
         raise InputError(f"--model {path}: not a crankcrack model checkpoint")
     if ckpt.get("version") != CHECKPOINT_VERSION:
         raise InputError(f"--model {path}: checkpoint version {ckpt.get('version')}, this crankcrack reads {CHECKPOINT_VERSION}")
+    return ckpt
+
+
+def model_from_checkpoint(ckpt: dict, path: str | Path = "model") -> CrackNet:
+    """One run's network (eval mode) from its checkpoint data."""
     unknown = sorted(set(ckpt["model_config"]) - {f.name for f in fields(ModelConfig)})
     if unknown:
         raise InputError(f"--model {path}: made by another crankcrack (model option(s) {', '.join(unknown)} "
@@ -385,4 +391,14 @@ def load_model(path: str | Path) -> tuple[CrackNet, dict]:
     model = CrackNet(ModelConfig(**ckpt["model_config"]))
     model.load_state_dict(ckpt["state_dict"])
     model.eval()
-    return model, ckpt
+    return model
+
+
+def load_model(path: str | Path) -> tuple[CrackNet, dict]:
+    """One run's checkpoint back into a model (eval mode) and its metadata; one-line errors otherwise.
+    An ensemble (`crankcrack ensemble`) is refused here: learn.ensemble.load_predictor reads both."""
+    ckpt = read_checkpoint(path)
+    if ckpt.get("kind") == "ensemble":
+        raise InputError(f"--model {path}: an ensemble of {len(ckpt['members'])} runs, not a single run "
+                         "(read it with learn.ensemble.load_predictor)")
+    return model_from_checkpoint(ckpt, path), ckpt

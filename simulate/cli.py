@@ -715,6 +715,25 @@ def _cmd_train(args) -> int:
     return 0
 
 
+def _cmd_ensemble(args) -> int:
+    from learn.ensemble import SUMMARY_KEYS, make_ensemble
+
+    summary = make_ensemble(args.runs, args.out, progress=not args.quiet)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    labels = {"presence_auc_depth_ge_10pct": "AUC a/h≥10%", "pod_a90_95_pct": "a90/95 %", "depth_mae_pct": "depth MAE",
+              "location_top1_depth_ge_20pct": "location≥20%", "ece": "ECE", "depth_interval_coverage_90": "coverage 90%"}
+    rows = [(m["run"], m) for m in summary["members"]] + [("ensemble", summary["ensemble"])]
+    width = max(len(name) for name, _ in rows)
+    print(f"validation split ({summary['validation']} simulations; in-sample threshold and calibration)")
+    print(f"{'run':{width}s}" + "".join(f"  {labels[k]:>12s}" for k in SUMMARY_KEYS))
+    for name, m in rows:
+        print(f"{name:{width}s}" + "".join(f"  {'—' if m[k] is None else format(m[k], '.4f'):>12s}" for k in SUMMARY_KEYS))
+    print(f"written: {summary['model']} (evaluate and diagnose read it as one model)")
+    return 0
+
+
 def _cmd_evaluate(args) -> int:
     from learn.evaluate import evaluate
 
@@ -940,9 +959,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_train)
 
+    p = sub.add_parser("ensemble", help="several training runs on one split as one model",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR",
+                   help="`crankcrack train` folders: one training file and split (e.g. --init-seed 0, 1, 2, …)")
+    p.add_argument("--out", required=True, metavar="ENS_DIR", help="folder for model.pt and split.npz")
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(handler=_cmd_ensemble)
+
     p = sub.add_parser("evaluate", help="score a model and the baselines on held-out simulations",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--model", required=True, metavar="RUN_DIR/model.pt")
+    p.add_argument("--model", required=True, metavar="RUN_DIR/model.pt",
+                   help="a `crankcrack train` or `crankcrack ensemble` model.pt")
     p.add_argument("--data", required=True, metavar="TEST.h5",
                    help="test file (the training file itself: only its test split is scored)")
     p.add_argument("--out", required=True, metavar="EVAL_DIR", help="folder for metrics.json and figures")
@@ -953,7 +982,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("diagnose", help="crack probability, depth and web from a measured signal",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--model", required=True, metavar="RUN_DIR/model.pt")
+    p.add_argument("--model", required=True, metavar="RUN_DIR/model.pt",
+                   help="a `crankcrack train` or `crankcrack ensemble` model.pt")
     p.add_argument("--signal", required=True, metavar="FILE",
                    help="NPZ (one array per channel + sample_rate_hz) or CSV (time_s + one column per channel), the "
                         "channels recorded simultaneously; for a model with phase_inputs = crank_angle the record "

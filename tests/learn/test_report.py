@@ -1,14 +1,19 @@
 """Report notebooks (learn/report.py, notebooks/): committed clean, executed headless on smoke data."""
 
+import dataclasses
 import json
 
 import nbformat
 import pytest
 
+from learn.ensemble import make_ensemble
 from learn.evaluate import evaluate
+from learn.train import train
 from learn.report import NOTEBOOKS, SPECTRA_DEPTHS, execute_report, physics_commands, spectra_run_name
 from simulate.cli import main
 from simulate.errors import InputError
+
+from .conftest import TINY
 
 
 def executed_cells(path):
@@ -66,6 +71,20 @@ def test_model_report_executes_on_smoke_data(evaluated, tmp_path, capsys):
     for figure in ("roc_by_depth.png", "pod.png", "depth_parity.png", "location_confusion.png", "reliability.png",
                    "metrics_by_speed.png", "Missed cracks", "False alarms", "gradient_boosting"):
         assert figure in text
+
+
+def test_model_report_executes_on_an_ensemble(tiny_run, learnable, tmp_path, capsys):
+    other = tmp_path / "other"
+    train(learnable, other, dataclasses.replace(TINY, epochs=5, init_seed=4), progress=False)
+    make_ensemble([tiny_run[0], other], tmp_path / "ens", progress=False)
+    evaluate(tmp_path / "ens" / "model.pt", learnable, tmp_path / "eval", resamples=10, progress=False)
+    html = tmp_path / "ens_report.html"
+    assert main(["report", "model", "--model", str(tmp_path / "ens" / "model.pt"), "--eval", str(tmp_path / "eval"),
+                 "--out", str(html), "--quiet"]) == 0
+    cells = executed_cells(html.with_suffix(".ipynb"))
+    assert all(o.output_type != "error" for c in cells for o in c.outputs)
+    text = html.read_text()
+    assert "An ensemble of 2 runs" in text and str(other.resolve()) in text and "gradient_boosting" in text
 
 
 def test_a_failing_cell_is_one_error_naming_the_cell_and_leaves_no_html(tmp_path):
