@@ -17,6 +17,8 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass
 
+from pathlib import Path
+
 import numpy as np
 import torch
 
@@ -264,6 +266,67 @@ def read_spectra(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rows = np.asarray(rows)
     with open_dataset(path) as f:
         return read(f, "spectra")[rows], read(f, "params/noise_line_rms")[rows]
+
+
+def read_lines(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The stored (noisy) amplitudes and phases (n, channels, K) of the given file rows, in that order
+    (a ``--store-phases`` file; one line if it has no phases)."""
+    rows = np.asarray(rows)
+    with open_dataset(path) as f:
+        _has_phases(f, "crank_angle")
+        return read(f, "spectra")[rows], read(f, "spectra_phase")[rows]
+
+
+def transplant_signatures(amplitudes: np.ndarray, phases: np.ndarray, signatures: np.ndarray):
+    """Healthy records (amplitudes, phases (n, c, K)) with a crack's signature δ (n, c, K complex:
+    the cracked lines minus the healthy twin's, Z = A e^{iφ}; benchmarks/crack_signatures.py) added
+    to each line's phasor: the record that engine would give if its lines moved by δ, its own
+    measurement noise kept. A line the record does not carry (NaN) stays NaN; a line the signature
+    does not carry (NaN: outside its own band) is the record's. Returns (amplitudes, phases)."""
+    z = np.asarray(amplitudes, np.float64) * np.exp(1j * np.asarray(phases, np.float64))
+    z = z + np.where(np.isnan(signatures), 0.0, signatures)
+    return np.abs(z).astype(np.float32), np.angle(z).astype(np.float32)
+
+
+def rpm_partners(rpm_from: np.ndarray, rpm_pool: np.ndarray, tolerance: float, rng: np.random.Generator) -> np.ndarray:
+    """For each speed in ``rpm_from``, the position of a random entry of ``rpm_pool`` within
+    ±``tolerance`` (relative) of it, or −1 where none is."""
+    order = np.argsort(rpm_pool, kind="stable")
+    pool = np.asarray(rpm_pool)[order]
+    lo = np.searchsorted(pool, rpm_from * (1.0 - tolerance), side="left")
+    hi = np.searchsorted(pool, rpm_from * (1.0 + tolerance), side="right")
+    draw = lo + np.floor(rng.random(np.size(rpm_from)) * np.maximum(hi - lo, 1)).astype(np.int64)
+    return np.where(hi > lo, order[np.minimum(draw, pool.size - 1)], -1)
+
+
+def transplant_pool(signatures, data, table: Table, tr: np.ndarray, seed: int):
+    """What learn.train's signature_transplant draws from (``signatures``: a
+    benchmarks/crack_signatures.py NPZ of ``data``'s training split ``tr``, drawn with ``seed``): the cracked training samples' positions and signatures,
+    and the healthy training samples (no misfire: its lines are another engine's) with their noisy
+    lines and phases. Signatures of rows that are not cracked training samples are refused."""
+    path = Path(signatures)
+    if not path.is_file():
+        raise InputError(f"signatures {path}: no such file (make it with benchmarks/crack_signatures.py)")
+    try:
+        with np.load(path) as z:
+            rows, sig = z["rows"], z["signatures"]
+    except Exception as exc:
+        raise InputError(f"signatures {path}: not a crack-signature file ({type(exc).__name__})") from None
+    pos_of = {row: i for i, row in enumerate(table.index)}
+    pos = np.array([pos_of.get(int(r), -1) for r in rows])
+    cracked_train = np.zeros(len(table), bool)
+    cracked_train[tr[table.cracked[tr]]] = True
+    bad = (pos < 0) | ~cracked_train[np.maximum(pos, 0)]
+    if bad.any():
+        raise InputError(f"signatures {path}: row {int(rows[np.argmax(bad)])} is not a cracked training sample of "
+                         f"{data} with seed {seed}")
+    if sig.shape[1:] != (len(table.channels), table.half_orders):
+        raise InputError(f"signatures {path}: lines {sig.shape[1:]}, the data's are {(len(table.channels), table.half_orders)}")
+    with open_dataset(data) as f:
+        misfire = read(f, "params/misfire_cylinder")[table.index]
+    bg_pos = tr[~table.cracked[tr] & (misfire[tr] == 0)]
+    amp, phase = read_lines(data, table.index[bg_pos])
+    return pos, sig, bg_pos, amp, phase
 
 
 def lower_snr(spectra: np.ndarray, noise_rms: np.ndarray, snr_db: np.ndarray, target_db: np.ndarray,

@@ -52,7 +52,7 @@ from simulate.tomlread import Table as TomlTable, read_toml
 
 from .calibration import conformal_margin, fit_temperature
 from .data import (PHASE_INPUTS, Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
-                   read_table, split_indices, thin_webs, uses_phases)
+                   read_table, rpm_partners, split_indices, thin_webs, transplant_pool, transplant_signatures, uses_phases)
 from .model import CrackNet, ModelConfig, pinball
 
 CHECKPOINT_FORMAT = "crankcrack.model"
@@ -92,6 +92,9 @@ class TrainConfig:
     thin_webs: tuple[int, ...] = ()  # studies: of the cracked training samples at these crack elements ...
     thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
     average_last: int = 10  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
+    signature_transplant: float = 0.0  # per epoch, this share of the cracked training samples with a signature shown on another engine (learn.data.transplant_signatures)
+    signatures: str | None = None  # their signatures: a benchmarks/crack_signatures.py NPZ of this file's training split
+    transplant_rpm_tolerance: float = 0.005  # the other engine: a healthy training sample within this relative speed
     phase_inputs: str = "crank_angle"  # none | cross_channel | crank_angle | phasor: the lines' phases as inputs (learn.data.phase_rows; a --store-phases file)
 
 
@@ -104,7 +107,7 @@ def load_train_config(path, **overrides) -> TrainConfig:
         for key in ("epochs", "batch_size", "patience", "seed", "width", "hidden", "threads", "bottleneck", "average_last"):
             values[key] = t.integer(key, getattr(d, key), minimum=0 if key in ("seed", "bottleneck", "average_last") else 1)
         for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout",
-                    "weight_speed_adversary", "noise_augmentation"):
+                    "weight_speed_adversary", "noise_augmentation", "signature_transplant", "transplant_rpm_tolerance"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
         for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm", "linear_presence", "depth_per_web",
@@ -128,6 +131,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
             values["thin_keep"] = t.number("thin_keep", positive=True)
         if t.has("phase_inputs"):
             values["phase_inputs"] = t.text("phase_inputs", choices=PHASE_INPUTS)
+        if t.has("signatures"):  # relative to the config file, as healthy_table
+            values["signatures"] = str((Path(path).parent / t.text("signatures")).resolve())
         if t.has("healthy_table"):  # relative to the config file, as dataset configs name their files
             values["healthy_table"] = str((Path(path).parent / t.text("healthy_table")).resolve())
         t.done()
@@ -139,6 +144,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: absolute_levels = false with relative_levels = false and no healthy_table: no input left")
     if not 0 <= cfg.noise_augmentation <= 1:
         raise InputError(f"{path}: noise_augmentation = {cfg.noise_augmentation}: must be in [0, 1]")
+    if not 0 <= cfg.signature_transplant <= 1:
+        raise InputError(f"{path}: signature_transplant = {cfg.signature_transplant}: must be in [0, 1]")
     if not 0 < cfg.thin_keep <= 1:
         raise InputError(f"{path}: thin_keep = {cfg.thin_keep}: must be in (0, 1]")
     if cfg.thin_keep < 1 and not cfg.thin_webs:
@@ -153,6 +160,12 @@ def _refuse_option_clashes(cfg: TrainConfig, where: str = "") -> None:
     """Pairs of options that cannot work together, for configs loaded or made in code. Noise
     augmentation re-measures amplitudes only (learn.data.lower_snr): with phase inputs the
     re-measured records would keep their old phases. depth_mixture weights per-web depths."""
+    if cfg.signature_transplant > 0 and cfg.signatures is None:
+        raise InputError(f"{where}signature_transplant > 0 without signatures = FILE.npz "
+                         "(benchmarks/crack_signatures.py): no signatures to transplant")
+    if cfg.signature_transplant > 0 and cfg.noise_augmentation > 0:
+        raise InputError(f"{where}signature_transplant > 0 with noise_augmentation > 0: both replace training records; "
+                         "use one")
     if cfg.depth_mixture and not cfg.depth_per_web:
         raise InputError(f"{where}depth_mixture = true without depth_per_web = true: no per-web depths to weight")
     if uses_phases(cfg.phase_inputs) and cfg.noise_augmentation > 0:
@@ -234,6 +247,9 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         snr_floor = float(np.min(table.snr_db[tr]))  # re-measured between the split's lowest SNR and its own
         if not np.isfinite(snr_floor):
             raise InputError(f"{data}: noise_augmentation > 0 needs noisy samples (its SNR is infinite)")
+    transplant = None
+    if cfg.signature_transplant > 0:
+        transplant = transplant_pool(cfg.signatures, data, table, tr, cfg.seed)
     cracked = table.cracked.astype(np.float32)
     depth = table.depth.astype(np.float32)
     web = np.maximum(table.web, 0)
@@ -261,6 +277,18 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
                                             cfg.absolute_levels, hz_step), table.rpm[tr[pick]])
             x_epoch = tensors[0].clone()
             x_epoch[torch.from_numpy(tr[pick])] = torch.from_numpy(xa)
+        if transplant is not None:  # a share of the cracked records on another engine of nearly their speed
+            rng = np.random.default_rng([init_seed, 3, epoch])  # which records and engines: members differ
+            pos, sig, bg_pos, bg_amp, bg_phase = transplant
+            pick = np.flatnonzero(rng.random(pos.size) < cfg.signature_transplant)
+            partner = rpm_partners(table.rpm[pos[pick]], table.rpm[bg_pos], cfg.transplant_rpm_tolerance, rng)
+            pick, partner = pick[partner >= 0], partner[partner >= 0]
+            amp, phase = transplant_signatures(bg_amp[partner], bg_phase[partner], sig[pick])
+            r_bg = table.rpm[bg_pos[partner]]
+            xa, _ = norm.apply(model_inputs(amp, cfg.relative_levels, healthy, r_bg, cfg.absolute_levels, hz_step,
+                                            cfg.phase_inputs, phase), r_bg)
+            x_epoch = tensors[0].clone()
+            x_epoch[torch.from_numpy(pos[pick])] = torch.from_numpy(xa)
         perm = torch.from_numpy(tr)[torch.randperm(tr.size, generator=gen)]
         total, seen = 0.0, 0
         for i in range(0, perm.numel(), cfg.batch_size):

@@ -1061,6 +1061,7 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
     acc = _channel_signals(resp.signals, omega, resp.sample_times_s)
     phasors = line_phasors(resp.line_coefficients, omega, point.band_half_orders)
     half = _line_spectra(resp.line_coefficients, omega, point.band_half_orders)
+    closed_phasors = line_phasors(resp.closed_line_coefficients, omega, point.band_half_orders)
     closed_half = _line_spectra(resp.closed_line_coefficients, omega, point.band_half_orders)
     in_band = {ch: min(PAPER_IN_BAND + (2 if ch.endswith("_fixed") else 0), point.band_half_orders)
                for ch in CHANNELS}
@@ -1074,4 +1075,5 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
         crack_index={ch: crack_index(half[ch], in_band[ch]) for ch in CHANNELS},
         steady_state_error=errors, switch_times_s=resp.switch_times_s, rayleigh=run.rayleigh,
         output_nodes=run.output_nodes, solver="fast", cycles_simulated=resp.cycles,
-        reduced_size=resp.reduced_size, closed_half_orders=closed_half, line_phasors=phasors)
+        reduced_size=resp.reduced_size, closed_half_orders=closed_half, line_phasors=phasors,
+        closed_line_phasors=closed_phasors)

@@ -57,6 +57,24 @@ def sample_lines(config: DatasetConfig, case, n_band: int):
     return r, lines, healthy
 
 
+def sample_signature(config: DatasetConfig, draw) -> tuple[np.ndarray, np.ndarray, bool]:
+    """A cracked sample's own crack signature, clean: its complex lines minus those of the same engine
+    with the crack held shut (the healthy twin the fast solver solves beside it), in a file's
+    convention Z_k = A_k e^{iφ_k} = 2 c_k, k = 1..K (channels, K), NaN above the sample's band; with
+    its clean crack index per channel (the file's meta/crack_index_clean) and whether it was steady.
+    The same draw, case and solver settings as :func:`simulate_sample` (issue 7's signature
+    transplant, benchmarks/crack_signatures.py)."""
+    from .fast import run_fast
+
+    n_band = band_lines(config.half_orders, config.max_hz, draw.rpm, config.min_half_orders)
+    case = sample_case(config, draw)
+    r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, config.fast_settings)
+    sig = np.full((len(config.channels), config.half_orders), np.nan + 0j, np.complex64)
+    for i, c in enumerate(config.channels):
+        sig[i, :n_band] = 2.0 * (r.line_phasors[c][1: n_band + 1] - r.closed_line_phasors[c][1: n_band + 1])
+    return sig, np.array([r.crack_index[c] for c in config.channels]), bool(r.steady)
+
+
 def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
               rng: np.random.Generator, phases: np.ndarray | None = None):
     """Measurement noise on half-order amplitudes, set by the healthy twin — never by the run itself.

@@ -76,6 +76,9 @@ class SimulationResult:
     closed_half_orders: dict[str, np.ndarray] | None = None
     # Fast solver: the complex lines c_k (y = c₀ + 2 Re Σ c_k e^{iΩ_k t}), k = 0..band.
     line_phasors: dict[str, np.ndarray] | None = None
+    # Fast solver: the same complex lines with the crack held shut (the healthy twin's phasors);
+    # line_phasors − closed_line_phasors is the crack's own signature at this engine and speed.
+    closed_line_phasors: dict[str, np.ndarray] | None = None
 
     @property
     def steady(self) -> bool:

@@ -190,3 +190,43 @@ def test_phasor_rows_are_each_line_as_a_complex_number_free_of_the_channel_gain(
     assert np.all(np.isnan(rows[..., 50:]))
     with pytest.raises(InputError, match="amplitudes"):
         phase_rows(phases, "phasor")
+
+
+def test_a_transplanted_signature_adds_to_each_lines_phasor_and_keeps_the_records_band():
+    from learn.data import transplant_signatures
+
+    rng = np.random.default_rng(0)
+    amp, phase = rng.uniform(0.1, 2.0, (3, 2, 8)), rng.uniform(-np.pi, np.pi, (3, 2, 8))
+    amp[0, :, 6:] = np.nan  # the record's band ends at line 6
+    phase[0, :, 6:] = np.nan
+    sig = (rng.normal(size=(3, 2, 8)) + 1j * rng.normal(size=(3, 2, 8))) * 0.1
+    sig[1, :, 7:] = np.nan  # the signature's band ends at line 7
+    a, p = transplant_signatures(amp, phase, sig)
+    z = amp * np.exp(1j * phase) + np.where(np.isnan(sig), 0, sig)
+    ok = ~np.isnan(amp)
+    assert np.allclose(a[ok], np.abs(z[ok]), rtol=1e-6) and np.allclose(np.exp(1j * p[ok]), np.exp(1j * np.angle(z[ok])), atol=1e-6)
+    assert np.all(np.isnan(a[0, :, 6:]))
+    assert np.allclose(a[1, :, 7:], amp[1, :, 7:]) and np.allclose(p[1, :, 7:], phase[1, :, 7:])  # no signature: the record
+    # No crack, no change; a signature of the record's own phasor doubles its amplitude, keeps its phase.
+    a0, p0 = transplant_signatures(amp, phase, np.zeros_like(sig))
+    assert np.allclose(a0[ok], amp[ok]) and np.allclose(np.exp(1j * p0[ok]), np.exp(1j * phase[ok]))
+    a2, p2 = transplant_signatures(amp, phase, np.nan_to_num(amp * np.exp(1j * phase)))
+    assert np.allclose(a2[ok], 2 * amp[ok], rtol=1e-6) and np.allclose(np.exp(1j * p2[ok]), np.exp(1j * phase[ok]), atol=1e-6)
+
+
+def test_rpm_partners_lie_within_the_tolerance_or_are_minus_one():
+    from learn.data import rpm_partners
+
+    rng = np.random.default_rng(1)
+    pool = rng.uniform(600, 3000, 500)
+    wanted = np.concatenate([rng.uniform(600, 3000, 200), [100.0, 5000.0]])
+    got = rpm_partners(wanted, pool, 0.005, rng)
+    assert np.all(got[-2:] == -1)
+    found = got[:-2] >= 0
+    assert found.mean() > 0.8
+    assert np.all(np.abs(pool[got[:-2][found]] / wanted[:-2][found] - 1) <= 0.005 + 1e-12)
+    # Every speed with a partner gets one; and draws spread over the window, not always its first entry.
+    has = np.array([np.any(np.abs(pool / w - 1) <= 0.005) for w in wanted[:-2]])
+    assert np.array_equal(found, has)
+    picks = {int(rpm_partners(np.array([1800.0]), pool, 0.05, np.random.default_rng(s))[0]) for s in range(30)}
+    assert len(picks) > 5

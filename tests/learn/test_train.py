@@ -256,6 +256,14 @@ def test_shipped_training_configs_load():
     assert load_train_config(configs / "train_phasor.toml") == dataclasses.replace(default, phase_inputs="phasor")
     assert load_train_config(configs / "train_depth_mixture.toml") == dataclasses.replace(
         default, depth_per_web=True, depth_mixture=True)
+    # A crack's signature on other engines (docs/classifier.md): the shipped config plus it, the
+    # signatures named relative to the config file.
+    assert load_train_config(configs / "train_transplant.toml") == dataclasses.replace(
+        default, signature_transplant=0.5, signatures=str((configs / "../../runs/signatures.npz").resolve()),
+        transplant_rpm_tolerance=0.005)
+    assert load_train_config(configs / "train_transplant_all.toml") == dataclasses.replace(
+        load_train_config(configs / "train_transplant.toml"),
+        signatures=str((configs / "../../runs/signatures_all.npz").resolve()))
 
 
 def test_linear_presence_adds_an_affine_function_of_the_whole_input_to_the_presence_logit_only():
@@ -711,3 +719,38 @@ def test_depth_mixture_needs_depth_per_web(learnable, tmp_path):
     with pytest.raises(InputError, match="depth_mixture = true without depth_per_web"):  # a config made in code
         train(learnable, tmp_path / "r", dataclasses.replace(TINY, depth_mixture=True), progress=False)
     assert not (tmp_path / "r").exists()
+
+
+def test_signature_transplant_is_deterministic_changes_training_and_refuses_foreign_rows(learnable, tmp_path, capsys):
+    """signature_transplant: the cracked training records' own signatures (simulate.generate.sample_signature)
+    shown on other healthy training engines each epoch; seeded, so the same config gives the same weights."""
+    from simulate.generate import sample_signature
+    from simulate.protocol import draw_sample
+
+    from .conftest import learnable_config
+
+    config = load_config(learnable_config(tmp_path))
+    t = read_table(learnable)
+    tr, _, _ = split_indices(t, TINY.seed)
+    rows = np.sort(t.index[tr[t.cracked[tr]]])[:10]
+    sigs = np.array([sample_signature(config, draw_sample(config, int(r)))[0] for r in rows])
+    np.savez(tmp_path / "sig.npz", rows=rows, signatures=sigs)
+    cfg = dataclasses.replace(TINY, epochs=3, phase_inputs="crank_angle", signature_transplant=1.0,
+                              signatures=str(tmp_path / "sig.npz"), transplant_rpm_tolerance=0.2)
+    weights = []
+    for name, c in (("a", cfg), ("b", cfg), ("plain", dataclasses.replace(cfg, signature_transplant=0.0))):
+        train(learnable, tmp_path / name, c, progress=False)
+        weights.append(load_model(tmp_path / name / "model.pt")[0].state_dict())
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    assert not all(torch.equal(weights[0][k], weights[2][k]) for k in weights[0])
+    healthy_row = t.index[tr[~t.cracked[tr]]][0]
+    np.savez(tmp_path / "bad.npz", rows=np.array([healthy_row]), signatures=sigs[:1])
+    with pytest.raises(InputError, match=f"row {healthy_row} is not a cracked training sample"):
+        train(learnable, tmp_path / "bad", dataclasses.replace(cfg, signatures=str(tmp_path / "bad.npz")), progress=False)
+    toml = tmp_path / "t.toml"
+    toml.write_text("signature_transplant = 0.5\n")
+    assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(toml)]) == 2
+    assert "without signatures" in capsys.readouterr().err
+    toml.write_text('signature_transplant = 1.5\nsignatures = "sig.npz"\n')
+    assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(toml)]) == 2
+    assert "signature_transplant = 1.5" in capsys.readouterr().err

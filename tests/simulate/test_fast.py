@@ -261,6 +261,10 @@ def test_closed_lines_are_the_healthy_twin(files):
         # reduction's accuracy, not to round-off.
         assert np.max(np.abs(cracked.closed_half_orders[ch] - lines)) < 1e-7 * scale
         assert np.max(np.abs(cracked.half_orders[ch] - lines)) > 1e-3 * scale  # the crack does act
+        # Their phasors too: the depth-0 run's own complex lines, in phase as in amplitude.
+        twin = cracked.closed_line_phasors[ch]
+        assert np.max(np.abs(twin - closed.line_phasors[ch])) < 1e-7 * scale
+        assert np.allclose(2.0 * np.abs(twin[1:]), cracked.closed_half_orders[ch][1:], rtol=0, atol=1e-12 * scale)
 
 
 def test_blocked_boundary_terms_equal_the_direct_sum():

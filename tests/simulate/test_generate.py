@@ -437,3 +437,31 @@ def test_store_phases_is_part_of_a_runs_identity(serial_run, tmp_path, capsys):
     assert "--store-phases setting differs" in capsys.readouterr().err
     assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet"]) == 2
     assert "made with another --store-signals/--store-phases setting" in capsys.readouterr().err
+
+
+def test_sample_signature_is_the_cracked_lines_minus_the_same_engine_uncracked(smoke_config):
+    """simulate.generate.sample_signature against two independent runs of one draw: cracked, and
+    with the crack at depth 0 (the healthy twin: same engine, nuisances and speed)."""
+    from simulate.fast import run_fast
+    from simulate.generate import sample_signature
+    from simulate.protocol import band_lines, draw_sample, sample_case
+
+    draws = [draw_sample(smoke_config, i) for i in range(smoke_config.samples)]
+    cracked = next(d for d in draws if d.cracked and d.depth_ratio > 0.15)
+    n_band = band_lines(smoke_config.half_orders, smoke_config.max_hz, cracked.rpm, smoke_config.min_half_orders)
+
+    def lines(draw):
+        case = sample_case(smoke_config, draw)
+        r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, smoke_config.fast_settings)
+        return np.array([2.0 * r.line_phasors[c][1: n_band + 1] for c in smoke_config.channels]), r
+
+    z_crack, r = lines(cracked)
+    z_twin, _ = lines(dataclasses.replace(cracked, cracked=False, depth_ratio=0.0))
+    sig, index, steady = sample_signature(smoke_config, cracked)
+    assert steady and sig.shape == (len(smoke_config.channels), smoke_config.half_orders)
+    assert np.all(np.isnan(sig[:, n_band:]))
+    scale = np.abs(z_crack).max(axis=1, keepdims=True)
+    # Two Ritz bases (the twin's has no crack-dof corrections): equal to the reduction's accuracy.
+    assert np.max(np.abs(sig[:, :n_band] - (z_crack - z_twin)) / scale) < 1e-5
+    assert np.max(np.abs(sig[:, :n_band]) / scale) > 1e-3  # the crack does act
+    assert np.allclose(index, [r.crack_index[c] for c in smoke_config.channels], rtol=1e-12)
