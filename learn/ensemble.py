@@ -37,7 +37,7 @@ from simulate.numerics import numerics_report
 
 from .calibration import conformal_margin, depth_estimates, fit_temperature
 from .data import CRANK_REFERENCED, Normalizer, dataset_hash, model_inputs, read_features, read_table, uses_phases
-from .metrics import metric_set
+from .metrics import alarm_threshold, metric_set
 from .model import CrackNet
 from .train import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, checkpoint_inputs, model_from_checkpoint, predict, read_checkpoint
 
@@ -114,12 +114,11 @@ def mean_outputs(outs: list[dict]) -> dict:
     the log of the mean web probabilities (one member: its own outputs, unchanged)."""
     if len(outs) == 1:
         return outs[0]
-    def softmax(z):
-        e = np.exp(z - z.max(axis=1, keepdims=True))
-        return e / e.sum(axis=1, keepdims=True)
+    from scipy.special import softmax
+
     return {"presence": np.mean([o["presence"] for o in outs], axis=0),
             "depth": np.mean([o["depth"] for o in outs], axis=0),
-            "location": np.log(np.mean([softmax(o["location"]) for o in outs], axis=0))}
+            "location": np.log(np.mean([softmax(o["location"], axis=1) for o in outs], axis=0))}
 
 
 def _member(ckpt: dict, path) -> Member:
@@ -197,7 +196,7 @@ def make_ensemble(runs: list[str | Path], out_dir: str | Path, progress: bool = 
 
         z = out["presence"]
         median, low, high = depth_estimates(out["depth"], calibration[1])
-        m = metric_set(cracked, depth, z, z > np.quantile(z[~cracked], 0.99), expit(z / calibration[0]), median,
+        m = metric_set(cracked, depth, z, z > alarm_threshold(z[~cracked]), expit(z / calibration[0]), median,
                        (low, high), out["location"].argmax(1), web, np.random.default_rng(1), 50)
         return {k: m[k] for k in SUMMARY_KEYS}
 

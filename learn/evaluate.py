@@ -33,7 +33,7 @@ from simulate.errors import InputError
 from .calibration import depth_estimates
 from .data import Normalizer, dataset_hash, read_features, read_table
 from .ensemble import load_predictor
-from .metrics import METRIC_KEYS, auc_subset, metric_set, pod_curve, with_intervals
+from .metrics import METRIC_KEYS, alarm_threshold, auc_subset, metric_set, pod_curve, with_intervals
 from .train import predict
 
 IN_BAND = 40
@@ -49,10 +49,6 @@ def crack_index_features(log_x: np.ndarray) -> np.ndarray:
 
 def _flat(x: np.ndarray, rpm: np.ndarray) -> np.ndarray:
     return np.concatenate([x.reshape(x.shape[0], -1), rpm[:, None]], axis=1)
-
-
-def _alarm_threshold(scores_healthy: np.ndarray, false_alarm: float = 0.01) -> float:
-    return float(np.quantile(scores_healthy, 1.0 - false_alarm))
 
 
 class Scored:
@@ -89,7 +85,7 @@ def outputs_scored(out_val: dict, out_test: dict, healthy_val, temperature: floa
     the split-conformal ``margin`` (learn.calibration.depth_estimates), location = the top-1 web."""
     from scipy.special import expit
 
-    thr = _alarm_threshold(out_val["presence"][healthy_val])
+    thr = alarm_threshold(out_val["presence"][healthy_val])
     z = out_test["presence"]
     median, low, high = depth_estimates(out_test["depth"], margin)
     return Scored(z, z > thr, expit(z / temperature), median, (low, high), out_test["location"].argmax(1))
@@ -173,7 +169,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     aucs = [auc_subset(train_table.cracked[va], train_table.depth[va], rc_train[va, c]) or 0.5
             for c in range(rc_train.shape[1])]
     best = int(np.argmax(aucs))
-    thr_rc = _alarm_threshold(rc_train[va][~train_table.cracked[va], best])
+    thr_rc = alarm_threshold(rc_train[va][~train_table.cracked[va], best])
     methods["threshold"] = Scored(rc_test[:, best], rc_test[:, best] > thr_rc)
     say(f"  threshold baseline: R_c of {test_table.channels[best]} (validation AUC {aucs[best]:.3f})")
 
@@ -193,13 +189,13 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     gb_depth = HistGradientBoostingRegressor(max_iter=200, random_state=0).fit(f_tr[c_tr], d_tr[c_tr])
     gb_loc = HistGradientBoostingClassifier(max_iter=100, random_state=0).fit(f_tr[c_tr], w_tr[c_tr])
     s_va, s_te = gb.predict_proba(f_va)[:, 1], gb.predict_proba(f_te)[:, 1]
-    methods["gradient_boosting"] = Scored(s_te, s_te > _alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
+    methods["gradient_boosting"] = Scored(s_te, s_te > alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
                                           gb_depth.predict(f_te), None, gb_loc.predict(f_te))
     say("  fitting logistic regression …")
     lr = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr, c_tr)
     lr_loc = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr[c_tr], w_tr[c_tr])
     s_va, s_te = lr.predict_proba(f_va)[:, 1], lr.predict_proba(f_te)[:, 1]
-    methods["logistic"] = Scored(s_te, s_te > _alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
+    methods["logistic"] = Scored(s_te, s_te > alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
                                  None, None, lr_loc.predict(f_te))
 
     say(f"  bootstrapping {resamples}× over simulations …")

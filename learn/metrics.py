@@ -18,6 +18,11 @@ METRIC_KEYS = ("presence_auc", "presence_auc_depth_ge_5pct", "presence_auc_depth
                "location_top1_depth_ge_20pct", "ece", "depth_interval_coverage_90")
 
 
+def alarm_threshold(scores_healthy: np.ndarray, false_alarm: float = 0.01) -> float:
+    """The score above which a method alarms: the (1 − false_alarm) quantile of healthy (validation) scores."""
+    return float(np.quantile(scores_healthy, 1.0 - false_alarm))
+
+
 def auc_subset(cracked, depth, score, min_depth=0.0):
     """ROC-AUC of healthy samples against cracked samples at least ``min_depth`` deep."""
     keep = ~cracked | (depth >= min_depth)
