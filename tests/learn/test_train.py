@@ -250,6 +250,14 @@ def test_shipped_training_configs_load():
     assert load_train_config(configs / "train_speed_extrapolation_amplitudes.toml") == dataclasses.replace(
         load_train_config(configs / "train_speed_extrapolation.toml"), phase_inputs="none")
     assert speed == dataclasses.replace(default, rpm_max_train=2400.0, epochs=3)
+    # The 45,000-simulation acceptance file's pair: the shipped pair on 11 epochs, the last 6 averaged —
+    # as many sample passes over its 31,490 training simulations as 20 over the 25k file's 17,497.
+    large = load_train_config(configs / "train_45k.toml")
+    assert large == dataclasses.replace(default, epochs=11, average_last=6)
+    assert load_train_config(configs / "train_speed_extrapolation_45k.toml") == dataclasses.replace(
+        large, rpm_max_train=2400.0)
+    # no more sample passes than the 25k file's run: the training budget, not the data, stays fixed
+    assert large.epochs * round(large.fractions[0] * 45000) <= default.epochs * round(default.fractions[0] * 25000)
     # A head per web (docs/classifier.md, "Depth: a line per web, a head per web"): the shipped config plus it.
     assert load_train_config(configs / "train_depth_per_web.toml") == dataclasses.replace(default, depth_per_web=True)
     # Each line as a complex number (docs/classifier.md, "The lines as phasors; ..."): the shipped config plus it.
