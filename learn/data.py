@@ -15,6 +15,7 @@ is decompressed as a unit anyway.
 from __future__ import annotations
 
 import hashlib
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from pathlib import Path
@@ -229,6 +230,10 @@ def _has_phases(f, phases: str | None) -> bool:
     return True
 
 
+READ_BLOCK_CHUNKS = 32  # file chunks read at once by read_features (32 × 16 rows: ≈ 30 MB of float64 work arrays)
+READ_THREADS = 2  # blocks read_features works on at once
+
+
 def read_features(path, rows: np.ndarray, relative: bool = False, table=None, absolute: bool = True,
                   hz_step: float | None = None, phases: str | None = None) -> np.ndarray:
     """Inputs (n, rows, K) of the given file rows (see :func:`model_inputs`; a ``table`` reads
@@ -244,18 +249,30 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None, ab
         with_phases = _has_phases(f, phases)
         result = np.empty((rows.size, input_rows(data.shape[1], relative, table, absolute, hz_step, phases),
                            data.shape[2]), np.float32)
-        start = 0
+        # READ_BLOCK_CHUNKS chunks a read: one h5py call per chunk cost a third of a 45k file's
+        # read. Every input is computed per sample, so the block size does not change a bit of it;
+        # READ_THREADS blocks at a time, since numpy's log, cos and sin let go of the GIL while
+        # h5py reads the next block (h5py itself reads one block at a time).
+        span = chunk * READ_BLOCK_CHUNKS
+        blocks, start = [], 0
         while start < sorted_rows.size:
-            block = sorted_rows[start] // chunk
-            stop = np.searchsorted(sorted_rows, (block + 1) * chunk)
-            part = slice(block * chunk, min((block + 1) * chunk, data.shape[0]))
-            values = read(f, "spectra", part)
+            first = int(sorted_rows[start] // chunk * chunk)
+            stop = int(np.searchsorted(sorted_rows, first + span))
+            blocks.append((start, stop, first))
+            start = stop
+
+        def one_block(block):
+            start, stop, first = block
             picked = sorted_rows[start:stop]
-            line_phases = read(f, "spectra_phase", part)[picked - block * chunk] if with_phases else None
-            result[order[start:stop]] = model_inputs(values[picked - block * chunk], relative, table,
+            part = slice(first, int(picked[-1]) + 1)
+            values = read(f, "spectra", part)
+            line_phases = read(f, "spectra_phase", part)[picked - first] if with_phases else None
+            result[order[start:stop]] = model_inputs(values[picked - first], relative, table,
                                                      None if rpm is None else rpm[picked], absolute, hz_step,
                                                      phases, line_phases)
-            start = stop
+
+        with ThreadPoolExecutor(READ_THREADS) as pool:
+            list(pool.map(one_block, blocks))  # list(): a block's error is raised here
     return result
 
 
@@ -348,6 +365,14 @@ def raise_line_noise(spectra: np.ndarray, extra_rms: np.ndarray, rng: np.random.
     return np.abs(spectra + sigma * (z[0] + 1j * z[1])).astype(np.float32)
 
 
+NORMALIZER_BLOCK = 256  # rows a step of Normalizer.fit / apply (≈ 15–30 MB of work arrays for 24 × 600 inputs)
+
+
+def _running_sum(total: np.ndarray | None, block: np.ndarray) -> np.ndarray:
+    """``total`` plus the rows of ``block``, added one after another (numpy's order along axis 0)."""
+    return np.add.reduce(block if total is None else np.concatenate([total[None], block]), axis=0)
+
+
 @dataclass(frozen=True)
 class Normalizer:
     """Per-(channel, line) mean and std of the log spectra, and of rpm — training split only."""
@@ -358,25 +383,66 @@ class Normalizer:
     rpm_std: float
 
     @classmethod
-    def fit(cls, x: np.ndarray, rpm: np.ndarray) -> "Normalizer":
-        if np.isnan(x).any():  # a band fixed in Hz: each line's statistics over the samples that carry it
-            carried = np.maximum((~np.isnan(x)).sum(axis=0), 1)  # a line no sample carries: mean 0, std 1
-            mean = np.nansum(x, axis=0) / carried
-            std = np.sqrt(np.nansum((x - mean) ** 2, axis=0) / carried)
-            std = np.where(np.isnan(x).all(axis=0), 1.0, std)
-            mean = mean.astype(np.float32)
+    def fit(cls, x: np.ndarray, rpm: np.ndarray, rows: np.ndarray | None = None) -> "Normalizer":
+        """The statistics of ``x[rows]`` and ``rpm[rows]`` (every row without ``rows``), read
+        NORMALIZER_BLOCK rows at a time, so that no copy of the training split is made.
+
+        Bit for bit numpy's whole-array ``x.mean(0)`` / ``x.std(0)`` (or, where a line is NaN in
+        some samples — a band fixed in Hz — each line's statistics over the samples that carry it,
+        ``nansum`` / count with float64 deviations): numpy sums along the first axis one row after
+        another, and each block's sum starts from the running one, so the additions are the same
+        in the same order (tests/learn/test_data.py keeps the whole-array forms as the reference).
+        On the 45k file's 31,490 training simulations 15 s become ≈ 3."""
+        rows = np.arange(x.shape[0]) if rows is None else np.asarray(rows)
+        rpm = np.asarray(rpm)[rows]
+        blocks = [rows[i:i + NORMALIZER_BLOCK] for i in range(0, rows.size, NORMALIZER_BLOCK)]
+        total = count = None
+        for b in blocks:  # the sum with NaN as 0 (= the plain sum where none is NaN) and the count carried
+            xb = x[b]
+            missing = np.isnan(xb)
+            total = _running_sum(total, np.where(missing, np.float32(0), xb))
+            count = _running_sum(count, (~missing).astype(np.int64))
+        if (count == rows.size).all():
+            mean = total / np.float32(rows.size)  # float32, as numpy's mean of float32
+            var = None
+            for b in blocks:
+                d = x[b] - mean
+                var = _running_sum(var, d * d)
+            std = np.sqrt(var / np.float32(rows.size))
         else:
-            mean, std = x.mean(axis=0), x.std(axis=0)
+            carried = np.maximum(count, 1)  # a line no sample carries: mean 0, std 1
+            mean = total / carried  # float64, as the whole-array form's
+            var = None
+            for b in blocks:
+                d = x[b] - mean
+                sq = d * d
+                var = _running_sum(var, np.where(np.isnan(sq), 0.0, sq))  # nansum's NaN as 0
+            std = np.sqrt(var / carried)
+            std = np.where(count == 0, 1.0, std)
+            mean = mean.astype(np.float32)
         return cls(mean, np.where(std > 1e-6, std, 1.0).astype(np.float32),
                    float(rpm.mean()), float(rpm.std() or 1.0))
 
-    def apply(self, x: np.ndarray, rpm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def apply(self, x: np.ndarray, rpm: np.ndarray, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Standardised inputs; a line outside a sample's band (NaN) becomes 0, the training mean:
-        it carries no evidence either way."""
-        z = ((x - self.mean) / self.std).astype(np.float32)
-        if np.isnan(z).any():
-            z = np.nan_to_num(z, nan=0.0)
-        return z, ((rpm - self.rpm_mean) / self.rpm_std).astype(np.float32)
+        it carries no evidence either way. float32 inputs (read_features') are computed block by
+        block into one array — with ``overwrite``, into ``x`` itself — the same float32 operations
+        as on the whole array, without its temporaries."""
+        r = ((rpm - self.rpm_mean) / self.rpm_std).astype(np.float32)
+        if not x.dtype == self.mean.dtype == self.std.dtype == np.float32:  # as written, rounded once at the end
+            z = ((x - self.mean) / self.std).astype(np.float32)
+            return (np.nan_to_num(z, nan=0.0) if np.isnan(z).any() else z), r
+        z = x if overwrite else np.empty(x.shape, np.float32)
+        nan = False
+        for i in range(0, x.shape[0], NORMALIZER_BLOCK):
+            block = z[i:i + NORMALIZER_BLOCK]
+            np.subtract(x[i:i + NORMALIZER_BLOCK], self.mean, out=block)
+            np.divide(block, self.std, out=block)
+            nan = nan or bool(np.isnan(block).any())
+        if nan:
+            for i in range(0, x.shape[0], NORMALIZER_BLOCK):
+                np.nan_to_num(z[i:i + NORMALIZER_BLOCK], copy=False, nan=0.0)
+        return z, r
 
     def state(self) -> dict:
         return {"mean": torch.from_numpy(np.asarray(self.mean, np.float32)),

@@ -149,7 +149,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     else:
         lines_train_all = read_features(train_path, train_table.index)
         lines_test = read_features(data_path, test_table.index[test_pos])
-        lines_norm = Normalizer.fit(lines_train_all[tr], train_table.rpm[tr])
+        lines_norm = Normalizer.fit(lines_train_all, train_table.rpm, rows=tr)
     t = {"cracked": test_table.cracked[test_pos], "depth": test_table.depth[test_pos],
          "web": test_table.web[test_pos], "rpm": test_table.rpm[test_pos], "snr_db": test_table.snr_db[test_pos]}
     if t["cracked"].all() or not t["cracked"].any():

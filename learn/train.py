@@ -37,6 +37,7 @@ import json
 import math
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -47,7 +48,7 @@ from torch.optim.swa_utils import AveragedModel
 
 from simulate.errors import InputError
 from simulate.healthy_table import load_table
-from simulate.numerics import numerics_report, unpinned_kernels
+from simulate.numerics import numerics_report, reuse_freed_memory, unpinned_kernels
 from simulate.tomlread import Table as TomlTable, read_toml
 
 from .calibration import conformal_margin, fit_temperature
@@ -209,6 +210,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
+    reuse_freed_memory()  # a step's 15–20 MB tensors from the heap, not fresh pages: 1.6–1.8× faster, the same bits
     # Runs that differ only in init_seed share their split: members of one ensemble (benchmarks/ensemble_metrics.py).
     init_seed = cfg.seed if cfg.init_seed is None else cfg.init_seed
     torch.manual_seed(init_seed)
@@ -220,6 +222,11 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     if len(table) < 20 or table.cracked.sum() < 5 or (~table.cracked).sum() < 5:
         raise InputError(f"{data}: too few usable samples to train ({len(table)} ok, "
                          f"{int(table.cracked.sum())} cracked)")
+    # A complete crankcrack file: its SHA-256 for the checkpoint (4 s on the 45k file), read
+    # beside the inputs' reading.
+    hashing = ThreadPoolExecutor(1)
+    file_hash = hashing.submit(dataset_hash, data)
+    hashing.shutdown(wait=False)
     tr, va, te = split_indices(table, cfg.seed, cfg.fractions, cfg.rpm_max_train)
     if cfg.train_samples is not None and cfg.train_samples < tr.size:
         tr = np.sort(np.random.default_rng([cfg.seed, 1]).permutation(tr)[:cfg.train_samples])
@@ -238,8 +245,8 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     hz_step = float(table.rpm[tr].min()) / 120.0 if cfg.hz_view else None
     x_all = read_features(data, table.index, cfg.relative_levels, healthy, cfg.absolute_levels, hz_step,
                           cfg.phase_inputs)
-    norm = Normalizer.fit(x_all[tr], table.rpm[tr])
-    x, rpm = norm.apply(x_all, table.rpm)
+    norm = Normalizer.fit(x_all, table.rpm, rows=tr)
+    x, rpm = norm.apply(x_all, table.rpm, overwrite=True)
     del x_all
     raw = None
     if cfg.noise_augmentation > 0:
@@ -347,7 +354,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
         "state_dict": model.state_dict(), "model_config": mcfg.as_dict(), "normalizer": norm.state(),
         "temperature": temperature, "depth_interval_margin": margin,
-        "dataset_sha256": dataset_hash(data), "dataset_schema_version": table.schema_version,
+        "dataset_sha256": file_hash.result(), "dataset_schema_version": table.schema_version,
         "dataset_path": str(Path(data).resolve()),
         "channels": list(table.channels), "half_orders": int(table.half_orders),
         "band_max_hz": table.band_max_hz, "band_min_lines": int(table.band_min_lines),

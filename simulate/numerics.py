@@ -140,3 +140,32 @@ def numerics_report() -> dict:
         report["torch"] = str(torch.__version__)  # a TorchVersion would not load with weights_only
         report["torch_cpu_capability"] = str(torch.backends.cpu.get_cpu_capability())
     return report
+
+
+# glibc's malloc options (malloc.h): M_TRIM_THRESHOLD, M_MMAP_THRESHOLD.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD = 32 * 1024 * 1024  # glibc's largest (DEFAULT_MMAP_THRESHOLD_MAX on 64-bit)
+TRIM_THRESHOLD = 1024 * 1024 * 1024
+
+
+def reuse_freed_memory() -> bool:
+    """Make glibc's malloc keep freed blocks of up to 32 MiB for reuse instead of handing them back
+    to the kernel; returns whether it was set (False off glibc, where nothing is changed).
+
+    A training step of the shipped network allocates and frees about twenty 15–20 MB tensors
+    (batch 256 × 24–64 channels × 150–600 lines). glibc serves blocks that large with a fresh
+    mmap and unmaps them on free, so every step page-faults ≈ 230 MB of new zeroed pages (58,000
+    minor faults a step): a third of the step was the kernel's time. Kept in the heap, the same
+    step runs 1.6–1.8× faster (benchmarks/bench_allocator.py). Only where memory comes from
+    changes, not one arithmetic operation: the weights are the same bits (a test). The price: up to
+    TRIM_THRESHOLD of freed memory stays with the process."""
+    import ctypes
+    import ctypes.util
+
+    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return bool(libc.mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(libc.mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    except (OSError, AttributeError):
+        return False

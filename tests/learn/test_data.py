@@ -230,3 +230,71 @@ def test_rpm_partners_lie_within_the_tolerance_or_are_minus_one():
     assert np.array_equal(found, has)
     picks = {int(rpm_partners(np.array([1800.0]), pool, 0.05, np.random.default_rng(s))[0]) for s in range(30)}
     assert len(picks) > 5
+
+
+@pytest.mark.parametrize("block_chunks", [1, 2, 32])
+def test_read_features_in_any_block_size_is_model_inputs_of_the_rows_asked_in_their_order(learnable, monkeypatch,
+                                                                                           block_chunks):
+    """The reference: every row's spectra and phases read whole, model_inputs of them, then the rows
+    picked. read_features reads blocks of chunks and must give the same bits in the order asked."""
+    import h5py
+
+    from learn import data
+
+    with h5py.File(learnable, "r") as f:
+        spectra, phases = f["spectra"][:], f["spectra_phase"][:]
+        chunk = f["spectra"].chunks[0]
+    assert spectra.shape[0] > 2 * chunk  # several chunks, so the blocks have edges to get wrong
+    rows = np.random.default_rng(3).permutation(spectra.shape[0])[: spectra.shape[0] - 5]  # unsorted, with gaps
+    monkeypatch.setattr(data, "READ_BLOCK_CHUNKS", block_chunks)
+    for kwargs in ({}, {"relative": True, "phases": "crank_angle"}, {"relative": True, "absolute": False}):
+        expected = data.model_inputs(spectra, kwargs.get("relative", False), absolute=kwargs.get("absolute", True),
+                                     phases=kwargs.get("phases"), line_phases=phases)[rows]
+        got = data.read_features(learnable, rows, **kwargs)
+        np.testing.assert_array_equal(got, expected)
+
+
+def whole_array_statistics(x):
+    """The reference: Normalizer's statistics as whole-array numpy (before they were read in blocks)."""
+    if np.isnan(x).any():
+        carried = np.maximum((~np.isnan(x)).sum(axis=0), 1)
+        mean = np.nansum(x, axis=0) / carried
+        std = np.sqrt(np.nansum((x - mean) ** 2, axis=0) / carried)
+        std = np.where(np.isnan(x).all(axis=0), 1.0, std)
+        mean = mean.astype(np.float32)
+    else:
+        mean, std = x.mean(axis=0), x.std(axis=0)
+    return mean, np.where(std > 1e-6, std, 1.0).astype(np.float32)
+
+
+@pytest.mark.parametrize("band", [False, True])
+def test_normalizer_in_blocks_is_the_whole_array_statistics_bit_for_bit(monkeypatch, band):
+    """Blocks of 7 rows over 600 samples, a subset of rows in no order, with (band) and without NaN
+    lines — also a line no sample carries and a constant line — and apply, also in place."""
+    from learn import data
+
+    monkeypatch.setattr(data, "NORMALIZER_BLOCK", 7)
+    rng = np.random.default_rng(5)
+    x = (rng.standard_normal((600, 3, 50)) * rng.uniform(0.1, 30, (3, 50)) + rng.uniform(-8, 2, (3, 50))).astype(np.float32)
+    x[:, 1, 7] = -2.5  # constant: std 1
+    if band:
+        x[rng.random(600) < 0.4, :, 40:] = np.nan  # lines above a band in 40% of the samples
+        x[:, 2, 49] = np.nan  # carried by none: mean 0, std 1
+    rows = rng.permutation(600)[:451]
+    rpm = rng.uniform(600, 3000, 600)
+    norm = data.Normalizer.fit(x, rpm, rows=rows)
+    mean, std = whole_array_statistics(x[rows])
+    np.testing.assert_array_equal(norm.mean, mean)
+    np.testing.assert_array_equal(norm.std, std)
+    assert (norm.rpm_mean, norm.rpm_std) == (float(rpm[rows].mean()), float(rpm[rows].std()))
+    expected = ((x - mean) / std).astype(np.float32)
+    expected = np.nan_to_num(expected, nan=0.0) if np.isnan(expected).any() else expected
+    z, r = norm.apply(x, rpm)
+    np.testing.assert_array_equal(z, expected)
+    np.testing.assert_array_equal(r, ((rpm - norm.rpm_mean) / norm.rpm_std).astype(np.float32))
+    x64 = x.astype(np.float64)  # not float32: the whole-array form, rounded once
+    np.testing.assert_array_equal(norm.apply(x64, rpm)[0], np.nan_to_num(((x64 - mean) / std).astype(np.float32), nan=0.0))
+    own = x.copy()
+    z2, _ = norm.apply(own, rpm, overwrite=True)
+    assert z2 is own
+    np.testing.assert_array_equal(z2, expected)

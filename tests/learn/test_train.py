@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -94,6 +95,33 @@ def test_same_data_and_seed_give_identical_weights(run, learnable, tmp_path):
     a = torch.load(run[0] / "model.pt", weights_only=True)["state_dict"]
     b = torch.load(tmp_path / "model.pt", weights_only=True)["state_dict"]
     assert again["best_epoch"] == run[1]["best_epoch"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_the_heap_kept_for_reuse_changes_no_weight(learnable, tmp_path):
+    """simulate.numerics.reuse_freed_memory changes where a training step's tensors come from, not
+    one operation on them: a run with glibc's default malloc (the call made a no-op) and one with it
+    end with the same bits. malloc's settings are per process, so each run has its own."""
+    import platform
+    import subprocess
+    import sys
+
+    script = ("import sys, torch, learn.train as t\n"
+              "from simulate.numerics import reuse_freed_memory\n"
+              "from tests.learn.conftest import TINY\n"
+              "if sys.argv[3] == 'default': t.reuse_freed_memory = lambda: False\n"
+              "else: print('applied', reuse_freed_memory())\n"
+              "t.train(sys.argv[1], sys.argv[2], TINY, progress=False)\n")
+    root = Path(__file__).resolve().parents[2]
+    out = {}
+    for mode in ("default", "reuse"):
+        done = subprocess.run([sys.executable, "-c", script, str(learnable), str(tmp_path / mode), mode],
+                              cwd=root, capture_output=True, text=True, check=True)
+        out[mode] = done.stdout
+    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
+        assert "applied True" in out["reuse"]
+    a = torch.load(tmp_path / "default" / "model.pt", weights_only=True)["state_dict"]
+    b = torch.load(tmp_path / "reuse" / "model.pt", weights_only=True)["state_dict"]
     assert all(torch.equal(a[k], b[k]) for k in a)
 
 
@@ -250,8 +278,9 @@ def test_shipped_training_configs_load():
     assert load_train_config(configs / "train_speed_extrapolation_amplitudes.toml") == dataclasses.replace(
         load_train_config(configs / "train_speed_extrapolation.toml"), phase_inputs="none")
     assert speed == dataclasses.replace(default, rpm_max_train=2400.0, epochs=3)
-    # The 45,000-simulation acceptance file's pair: the shipped pair on 11 epochs, the last 6 averaged —
-    # as many sample passes over its 31,490 training simulations as 20 over the 25k file's 17,497.
+    # The 45,000-simulation acceptance file's equal-passes pair (a study since the shipped schedule fits the
+    # clause there): the shipped pair on 11 epochs, the last 6 averaged — as many sample passes over its
+    # 31,490 training simulations as 20 over the 25k file's 17,497.
     large = load_train_config(configs / "train_45k.toml")
     assert large == dataclasses.replace(default, epochs=11, average_last=6)
     assert load_train_config(configs / "train_speed_extrapolation_45k.toml") == dataclasses.replace(

@@ -95,3 +95,12 @@ def test_an_unpinned_worker_says_so_once(monkeypatch, capsys):
     generate._say_if_unpinned()
     err = capsys.readouterr().err
     assert err.count("warning: numerical kernels not pinned (a test)") == 1
+
+
+def test_reuse_freed_memory_is_glibc_only_and_says_whether_it_acted(monkeypatch):
+    """Off glibc (macOS, musl) mallopt is not glibc's, or absent: nothing is called, and False says so."""
+    monkeypatch.setattr(platform, "libc_ver", lambda *a, **k: ("", ""))
+    assert numerics.reuse_freed_memory() is False
+    monkeypatch.setattr(platform, "system", lambda: "Darwin")
+    monkeypatch.setattr(platform, "libc_ver", lambda *a, **k: ("glibc", "2.36"))
+    assert numerics.reuse_freed_memory() is False
