@@ -392,7 +392,7 @@ class Normalizer:
         ``nansum`` / count with float64 deviations): numpy sums along the first axis one row after
         another, and each block's sum starts from the running one, so the additions are the same
         in the same order (tests/learn/test_data.py keeps the whole-array forms as the reference).
-        On the 45k file's 31,490 training simulations 15 s become ≈ 3."""
+        On the 45k file's 31,490 training simulations 15.8 s become 5–7."""
         rows = np.arange(x.shape[0]) if rows is None else np.asarray(rows)
         rpm = np.asarray(rpm)[rows]
         blocks = [rows[i:i + NORMALIZER_BLOCK] for i in range(0, rows.size, NORMALIZER_BLOCK)]
@@ -402,22 +402,17 @@ class Normalizer:
             missing = np.isnan(xb)
             total = _running_sum(total, np.where(missing, np.float32(0), xb))
             count = _running_sum(count, (~missing).astype(np.int64))
-        if (count == rows.size).all():
-            mean = total / np.float32(rows.size)  # float32, as numpy's mean of float32
-            var = None
-            for b in blocks:
-                d = x[b] - mean
-                var = _running_sum(var, d * d)
-            std = np.sqrt(var / np.float32(rows.size))
-        else:
-            carried = np.maximum(count, 1)  # a line no sample carries: mean 0, std 1
-            mean = total / carried  # float64, as the whole-array form's
-            var = None
-            for b in blocks:
-                d = x[b] - mean
-                sq = d * d
-                var = _running_sum(var, np.where(np.isnan(sq), 0.0, sq))  # nansum's NaN as 0
-            std = np.sqrt(var / carried)
+        complete = bool((count == rows.size).all())
+        # numpy's mean of float32 divides in float32; the NaN-aware form by the count, in float64
+        carried = np.float32(rows.size) if complete else np.maximum(count, 1)  # none carried: mean 0, std 1
+        mean = total / carried
+        var = None
+        for b in blocks:
+            d = x[b] - mean
+            sq = d * d
+            var = _running_sum(var, sq if complete else np.where(np.isnan(sq), 0.0, sq))  # nansum's NaN as 0
+        std = np.sqrt(var / carried)
+        if not complete:
             std = np.where(count == 0, 1.0, std)
             mean = mean.astype(np.float32)
         return cls(mean, np.where(std > 1e-6, std, 1.0).astype(np.float32),
