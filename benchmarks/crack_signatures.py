@@ -3,7 +3,8 @@
 A crack adds to an engine's lines: the cracked run's complex lines minus those of the same engine
 with the crack held shut (the healthy twin the fast solver already solves: SimulationResult.
 closed_line_phasors), in the file's convention Z_k = A_k e^{iφ_k} = 2 c_k. This script simulates the
-cracked samples of a `--store-phases` file's training split again, exactly as the generator made
+cracked samples of a `--store-phases` file's training split (or, with ``--every-split``, of every
+split: training then takes its own split's only) again, exactly as the generator made
 them (simulate.generate.sample_signature: same draw, case and solver settings; each checked against
 the file's stored clean crack index), and writes their signatures clean — without the record's noise — for
 `signature_transplant` in training (learn/train.py): a cracked sample's signature added to
@@ -26,7 +27,7 @@ from pathlib import Path
 import learn  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
-from learn.data import read_table, split_indices
+from learn.data import dataset_hash, read_table, split_indices
 from simulate.generate import sample_signature
 from simulate.protocol import draw_sample, load_config
 
@@ -48,6 +49,9 @@ def main():
     ap.add_argument("data", help="a --store-phases dataset file")
     ap.add_argument("--config", required=True, help="the protocol that made it (its samples count is the file's)")
     ap.add_argument("--seed", type=int, default=0, help="the training split's seed (crankcrack train --seed)")
+    ap.add_argument("--every-split", action="store_true",
+                    help="every cracked sample of the file, not only the seed's training split: one file for any "
+                         "split's training (the speed split's and other seeds'); training uses its own split's only")
     ap.add_argument("--max-depth", type=float, default=0.2, help="only cracks with a/h at most this")
     ap.add_argument("--min-depth", type=float, default=0.0, help="... and above this (to add to an earlier file)")
     ap.add_argument("--add-to", metavar="NPZ", help="an earlier output: its signatures are kept and written with the new")
@@ -58,14 +62,14 @@ def main():
     import h5py
 
     table = read_table(args.data)
-    tr, _, _ = split_indices(table, args.seed)
+    tr = np.arange(len(table)) if args.every_split else split_indices(table, args.seed)[0]
     pick = tr[table.cracked[tr] & (table.depth[tr] <= args.max_depth) & (table.depth[tr] > args.min_depth)]
     rows = np.sort(table.index[pick])[: args.limit]
     with h5py.File(args.data, "r") as f:
         samples = int(f.attrs["n_samples"])
         stored_index = f["meta/crack_index_clean"][:]
-    print(f"{Path(args.data).name}: {rows.size} cracked training samples with {args.min_depth} < a/h ≤ {args.max_depth} "
-          f"(seed {args.seed} split); {args.workers} workers", file=sys.stderr, flush=True)
+    print(f"{Path(args.data).name}: {rows.size} cracked {'' if args.every_split else 'training '}samples with {args.min_depth} < a/h ≤ {args.max_depth} "
+          f"({'every split' if args.every_split else f'seed {args.seed} split'}); {args.workers} workers", file=sys.stderr, flush=True)
     started = time.perf_counter()
     out_rows, sigs, worst = [], [], 0.0
     with Pool(args.workers, initializer=_init, initargs=(args.config, samples)) as pool:
@@ -87,7 +91,9 @@ def main():
         order = np.argsort(out_rows)
         out_rows, sigs = [out_rows[i] for i in order], [sigs[i] for i in order]
     tmp = Path(args.out).with_suffix(".tmp.npz")
-    np.savez(tmp, rows=np.array(out_rows), signatures=np.array(sigs), max_depth=args.max_depth, seed=args.seed)
+    # The file's hash: learn.data.transplant_pool refuses signatures of another dataset.
+    np.savez(tmp, rows=np.array(out_rows), signatures=np.array(sigs), max_depth=args.max_depth,
+             seed=-1 if args.every_split else args.seed, dataset_sha256=dataset_hash(args.data))
     tmp.replace(args.out)
     print(f"{args.out}: {len(out_rows)} signatures, crack index within {worst:.1g} of the file's; "
           f"{time.perf_counter() - started:.0f} s")

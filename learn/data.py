@@ -316,29 +316,44 @@ def rpm_partners(rpm_from: np.ndarray, rpm_pool: np.ndarray, tolerance: float, r
     return np.where(hi > lo, order[np.minimum(draw, pool.size - 1)], -1)
 
 
-def transplant_pool(signatures, data, table: Table, tr: np.ndarray, seed: int):
+def transplant_pool(signatures, data, table: Table, tr: np.ndarray, seed: int, data_sha256: str | None = None):
     """What learn.train's signature_transplant draws from (``signatures``: a
-    benchmarks/crack_signatures.py NPZ of ``data``'s training split ``tr``, drawn with ``seed``): the cracked training samples' positions and signatures,
-    and the healthy training samples (no misfire: its lines are another engine's) with their noisy
-    lines and phases. Signatures of rows that are not cracked training samples are refused."""
+    benchmarks/crack_signatures.py NPZ of ``data``, made for the training split ``tr`` drawn with
+    ``seed`` or with ``--every-split`` for every cracked sample): the cracked training samples'
+    positions and signatures, and the healthy training samples (no misfire: its lines are another
+    engine's) with their noisy lines and phases. Signatures of rows that are not cracked samples of
+    ``data``, of another dataset (its hash, where the file keeps one) or, in a one-split file, of
+    rows outside ``tr`` are refused; an every-split file's rows outside ``tr`` are left out, so
+    validation and test cracks never reach training."""
     path = Path(signatures)
     if not path.is_file():
         raise InputError(f"signatures {path}: no such file (make it with benchmarks/crack_signatures.py)")
     try:
         with np.load(path) as z:
             rows, sig = z["rows"], z["signatures"]
+            made_for = str(z["dataset_sha256"]) if "dataset_sha256" in z else None
+            every_split = "seed" in z and int(z["seed"]) == -1
     except Exception as exc:
         raise InputError(f"signatures {path}: not a crack-signature file ({type(exc).__name__})") from None
-    pos_of = {row: i for i, row in enumerate(table.index)}
-    pos = np.array([pos_of.get(int(r), -1) for r in rows])
-    cracked_train = np.zeros(len(table), bool)
-    cracked_train[tr[table.cracked[tr]]] = True
-    bad = (pos < 0) | ~cracked_train[np.maximum(pos, 0)]
-    if bad.any():
-        raise InputError(f"signatures {path}: row {int(rows[np.argmax(bad)])} is not a cracked training sample of "
-                         f"{data} with seed {seed}")
+    if made_for is not None and data_sha256 is not None and made_for != data_sha256:
+        raise InputError(f"signatures {path}: made from another dataset (sha256 {made_for[:16]}…), "
+                         f"not {data} ({data_sha256[:16]}…)")
     if sig.shape[1:] != (len(table.channels), table.half_orders):
         raise InputError(f"signatures {path}: lines {sig.shape[1:]}, the data's are {(len(table.channels), table.half_orders)}")
+    pos_of = {row: i for i, row in enumerate(table.index)}
+    pos = np.array([pos_of.get(int(r), -1) for r in rows], dtype=np.int64)
+    foreign = (pos < 0) | ~table.cracked[np.maximum(pos, 0)]
+    if foreign.any():
+        raise InputError(f"signatures {path}: row {int(rows[np.argmax(foreign)])} is not a cracked sample of {data}")
+    cracked_train = np.zeros(len(table), bool)
+    cracked_train[tr[table.cracked[tr]]] = True
+    outside = ~cracked_train[pos]
+    if outside.any() and not every_split:
+        raise InputError(f"signatures {path}: row {int(rows[np.argmax(outside)])} is not a cracked training sample of "
+                         f"{data} with seed {seed}")
+    pos, sig = pos[~outside], sig[~outside]
+    if pos.size == 0:
+        raise InputError(f"signatures {path}: none of its rows is a cracked training sample of {data} with seed {seed}")
     with open_dataset(data) as f:
         misfire = read(f, "params/misfire_cylinder")[table.index]
     bg_pos = tr[~table.cracked[tr] & (misfire[tr] == 0)]

@@ -196,6 +196,22 @@ def _losses(out, cracked, depth, web, cfg: TrainConfig, rpm=None):
     return total, parts
 
 
+VALIDATION_BATCH = 256  # samples a forward pass in validation; each sample's outputs do not depend on it (a test)
+
+
+@torch.no_grad()
+def _validation_loss(model: CrackNet, tensors: list[torch.Tensor], vb: torch.Tensor, cfg: TrainConfig):
+    """The validation loss, its parts and the outputs, in eval mode. The forward passes run in
+    batches: one pass over the whole split (6,748 samples of the 45k file) made 0.5 GB tensors,
+    which glibc maps fresh and zero-fills each epoch (simulate.numerics.reuse_freed_memory keeps
+    blocks up to 32 MiB only); the loss is then taken once over the concatenated outputs, as before."""
+    model.eval()
+    parts = [model(tensors[0][b], tensors[1][b]) for b in vb.split(VALIDATION_BATCH)]
+    out = {k: torch.cat([p[k] for p in parts]) for k in parts[0]}
+    loss, terms = _losses(out, *(t[vb] for t in tensors[2:]), cfg)
+    return loss, terms, out
+
+
 @torch.no_grad()
 def predict(model: CrackNet, x: np.ndarray, rpm: np.ndarray, batch: int = 1024) -> dict[str, np.ndarray]:
     model.eval()
@@ -256,7 +272,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
             raise InputError(f"{data}: noise_augmentation > 0 needs noisy samples (its SNR is infinite)")
     transplant = None
     if cfg.signature_transplant > 0:
-        transplant = transplant_pool(cfg.signatures, data, table, tr, cfg.seed)
+        transplant = transplant_pool(cfg.signatures, data, table, tr, cfg.seed, file_hash.result())
     cracked = table.cracked.astype(np.float32)
     depth = table.depth.astype(np.float32)
     web = np.maximum(table.web, 0)
@@ -311,13 +327,10 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         if cfg.average_last and epoch >= cfg.epochs - cfg.average_last:
             averaged = AveragedModel(model) if averaged is None else averaged
             averaged.update_parameters(model)
-        model.eval()
         vb = torch.from_numpy(va)
-        with torch.no_grad():
-            out_v = model(*(t[vb] for t in tensors[:2]))
-            val_loss, parts = _losses(out_v, *(t[vb] for t in tensors[2:]), cfg)
-            if "speed" in out_v:  # how much speed the adversary still reads from the features (≈ 1: none)
-                parts["speed_mse"] = float(nn.functional.mse_loss(out_v["speed"], tensors[1][vb]))
+        val_loss, parts, out_v = _validation_loss(model, tensors, vb, cfg)
+        if "speed" in out_v:  # how much speed the adversary still reads from the features (≈ 1: none)
+            parts["speed_mse"] = float(nn.functional.mse_loss(out_v["speed"], tensors[1][vb]))
         history.append({"epoch": epoch + 1, "train_loss": total / seen, "val_loss": float(val_loss), **{f"val_{k}": v for k, v in parts.items()}})
         improved = float(val_loss) < best_loss - 1e-6
         if improved:
@@ -332,10 +345,7 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         if stale >= cfg.patience:
             break
     if averaged is not None:  # early stopping may end the run before the window: then nothing to average
-        averaged.module.eval()
-        with torch.no_grad():
-            averaged_loss = float(_losses(averaged.module(*(t[vb] for t in tensors[:2])),
-                                          *(t[vb] for t in tensors[2:]), cfg)[0])
+        averaged_loss = float(_validation_loss(averaged.module, tensors, vb, cfg)[0])
         first = max(cfg.epochs - cfg.average_last, 0) + 1  # a run shorter than the window averages every epoch
         averaged_epochs = {"epochs": [first, len(history)], "val_loss": averaged_loss,
                            "kept": averaged_loss < best_loss - 1e-6}

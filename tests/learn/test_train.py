@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from learn.data import Normalizer, SpectraDataset, read_features, read_table, split_indices
+from learn.data import Normalizer, SpectraDataset, dataset_hash, read_features, read_table, split_indices
 from learn.evaluate import evaluate
 from learn.metrics import METRIC_KEYS
 from learn.train import TrainConfig, load_model, load_train_config, predict, train
@@ -123,6 +123,32 @@ def test_the_heap_kept_for_reuse_changes_no_weight(learnable, tmp_path):
     a = torch.load(tmp_path / "default" / "model.pt", weights_only=True)["state_dict"]
     b = torch.load(tmp_path / "reuse" / "model.pt", weights_only=True)["state_dict"]
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_validation_in_batches_changes_no_training_step_and_no_choice(learnable, tmp_path, monkeypatch):
+    """learn.train runs validation's forward passes in batches of VALIDATION_BATCH (memory) and
+    takes the loss over the concatenated outputs. The training steps never see validation, so their
+    losses are the same bits; a validation loss may differ from one pass over the split in its last
+    bits (the dense kernels' blocking depends on the rows a call), far below early stopping's 1e-6,
+    so the same epochs are chosen and the same weights kept."""
+    import learn.train as t
+
+    cfg = dataclasses.replace(TINY, epochs=6, average_last=3, width=8, hidden=16)
+    runs, hist, ckpt = {}, {}, {}
+    for batch in (10**9, 7, 3):  # one pass; then batches that leave a short last one
+        monkeypatch.setattr(t, "VALIDATION_BATCH", batch)
+        runs[batch] = train(learnable, tmp_path / str(batch), cfg, progress=False)
+        hist[batch] = json.loads((tmp_path / str(batch) / "history.json").read_text())
+        ckpt[batch] = torch.load(tmp_path / str(batch) / "model.pt", weights_only=True)
+    assert runs[10**9]["validation"] > 7  # the split is really cut into several batches
+    whole = 10**9
+    for b in (7, 3):
+        assert [h["train_loss"] for h in hist[b]] == [h["train_loss"] for h in hist[whole]]
+        for h, w in zip(hist[b], hist[whole]):
+            assert all(h[k] == pytest.approx(w[k], rel=1e-6) for k in w)
+        assert runs[b]["best_epoch"] == runs[whole]["best_epoch"]
+        assert runs[b]["averaged_epochs"]["kept"] == runs[whole]["averaged_epochs"]["kept"]
+        assert all(torch.equal(ckpt[b]["state_dict"][k], ckpt[whole]["state_dict"][k]) for k in ckpt[whole]["state_dict"])
 
 
 def test_init_seed_keeps_the_split_and_changes_the_weights(run, learnable, tmp_path):
@@ -301,6 +327,13 @@ def test_shipped_training_configs_load():
     assert load_train_config(configs / "train_transplant_all.toml") == dataclasses.replace(
         load_train_config(configs / "train_transplant.toml"),
         signatures=str((configs / "../../runs/signatures_all.npz").resolve()))
+    # The same on the 45k acceptance file, with its every-split signatures, and its speed-split twin.
+    transplant45 = load_train_config(configs / "train_transplant_45k.toml")
+    assert transplant45 == dataclasses.replace(
+        load_train_config(configs / "train_transplant.toml"),
+        signatures=str((configs / "../../runs/signatures45k.npz").resolve()))
+    assert load_train_config(configs / "train_speed_extrapolation_transplant_45k.toml") == dataclasses.replace(
+        transplant45, rpm_max_train=2400.0)
 
 
 def test_linear_presence_adds_an_affine_function_of_the_whole_input_to_the_presence_logit_only():
@@ -782,8 +815,27 @@ def test_signature_transplant_is_deterministic_changes_training_and_refuses_fore
     assert not all(torch.equal(weights[0][k], weights[2][k]) for k in weights[0])
     healthy_row = t.index[tr[~t.cracked[tr]]][0]
     np.savez(tmp_path / "bad.npz", rows=np.array([healthy_row]), signatures=sigs[:1])
-    with pytest.raises(InputError, match=f"row {healthy_row} is not a cracked training sample"):
+    with pytest.raises(InputError, match=f"row {healthy_row} is not a cracked sample"):
         train(learnable, tmp_path / "bad", dataclasses.replace(cfg, signatures=str(tmp_path / "bad.npz")), progress=False)
+    # A cracked validation sample: refused in a one-split file; an every-split file
+    # (crack_signatures.py --every-split: seed -1) leaves it out, and trains exactly as the
+    # training split's own rows do. A file made from another dataset is refused by its hash.
+    _, va, _ = split_indices(t, TINY.seed)
+    val_row = int(t.index[va[t.cracked[va]]][0])
+    val_sig = sample_signature(config, draw_sample(config, val_row))[0]
+    order = np.argsort(np.r_[rows, val_row])
+    both = dict(rows=np.r_[rows, val_row][order], signatures=np.concatenate([sigs, val_sig[None]])[order])
+    np.savez(tmp_path / "one_split.npz", seed=TINY.seed, **both)
+    with pytest.raises(InputError, match=f"row {val_row} is not a cracked training sample"):
+        train(learnable, tmp_path / "bad", dataclasses.replace(cfg, signatures=str(tmp_path / "one_split.npz")),
+              progress=False)
+    np.savez(tmp_path / "every.npz", seed=-1, dataset_sha256=dataset_hash(learnable), **both)
+    train(learnable, tmp_path / "every", dataclasses.replace(cfg, signatures=str(tmp_path / "every.npz")), progress=False)
+    every = load_model(tmp_path / "every" / "model.pt")[0].state_dict()
+    assert all(torch.equal(weights[0][k], every[k]) for k in every)
+    np.savez(tmp_path / "other.npz", seed=-1, dataset_sha256="0" * 64, **both)
+    with pytest.raises(InputError, match="made from another dataset"):
+        train(learnable, tmp_path / "bad", dataclasses.replace(cfg, signatures=str(tmp_path / "other.npz")), progress=False)
     toml = tmp_path / "t.toml"
     toml.write_text("signature_transplant = 0.5\n")
     assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(toml)]) == 2
