@@ -196,7 +196,7 @@ def _losses(out, cracked, depth, web, cfg: TrainConfig, rpm=None):
     return total, parts
 
 
-VALIDATION_BATCH = 256  # samples a forward pass in validation; each sample's outputs do not depend on it (a test)
+VALIDATION_BATCH = 256  # samples a forward pass in validation; the same epochs and weights as one pass (a test)
 
 
 @torch.no_grad()
@@ -204,7 +204,9 @@ def _validation_loss(model: CrackNet, tensors: list[torch.Tensor], vb: torch.Ten
     """The validation loss, its parts and the outputs, in eval mode. The forward passes run in
     batches: one pass over the whole split (6,748 samples of the 45k file) made 0.5 GB tensors,
     which glibc maps fresh and zero-fills each epoch (simulate.numerics.reuse_freed_memory keeps
-    blocks up to 32 MiB only); the loss is then taken once over the concatenated outputs, as before."""
+    blocks up to 32 MiB only); the loss is then taken once over the concatenated outputs, as before.
+    On the shipped network the outputs are the bits of one pass (the 45k file: 550 → 450 s, the
+    same weights and losses); a small network's dense kernels may differ in the last bits."""
     model.eval()
     parts = [model(tensors[0][b], tensors[1][b]) for b in vb.split(VALIDATION_BATCH)]
     out = {k: torch.cat([p[k] for p in parts]) for k in parts[0]}
