@@ -62,6 +62,11 @@ def main():
     import h5py
 
     table = read_table(args.data)
+    data_sha256 = dataset_hash(args.data)  # written beside the signatures: transplant_pool refuses another file's
+    if args.add_to:  # checked before the long run: an earlier output of another dataset cannot be merged
+        with np.load(args.add_to) as z:
+            if "dataset_sha256" in z and str(z["dataset_sha256"]) != data_sha256:
+                raise SystemExit(f"--add-to {args.add_to}: made from another dataset than {args.data}")
     tr = np.arange(len(table)) if args.every_split else split_indices(table, args.seed)[0]
     pick = tr[table.cracked[tr] & (table.depth[tr] <= args.max_depth) & (table.depth[tr] > args.min_depth)]
     rows = np.sort(table.index[pick])[: args.limit]
@@ -91,9 +96,8 @@ def main():
         order = np.argsort(out_rows)
         out_rows, sigs = [out_rows[i] for i in order], [sigs[i] for i in order]
     tmp = Path(args.out).with_suffix(".tmp.npz")
-    # The file's hash: learn.data.transplant_pool refuses signatures of another dataset.
     np.savez(tmp, rows=np.array(out_rows), signatures=np.array(sigs), max_depth=args.max_depth,
-             seed=-1 if args.every_split else args.seed, dataset_sha256=dataset_hash(args.data))
+             seed=-1 if args.every_split else args.seed, dataset_sha256=data_sha256)
     tmp.replace(args.out)
     print(f"{args.out}: {len(out_rows)} signatures, crack index within {worst:.1g} of the file's; "
           f"{time.perf_counter() - started:.0f} s")
