@@ -14,7 +14,6 @@ is decompressed as a unit anyway.
 
 from __future__ import annotations
 
-import hashlib
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -23,20 +22,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from simulate.dataset import OK, open_dataset, read
+from simulate.dataset import OK, dataset_hash, open_dataset, read  # noqa: F401  (dataset_hash: learn's name for it)
 from simulate.errors import InputError
 
 LOG_FLOOR = 1e-12  # relative to the channel's largest line: only noise-free paper data reaches it
-
-
-def dataset_hash(path) -> str:
-    """SHA-256 of a dataset's spectra, labels and params (what a model learned from)."""
-    h = hashlib.sha256()
-    with open_dataset(path) as f:
-        h.update(str(f.attrs["config_sha256"]).encode())
-        for key in ("spectra", "labels/crack_present", "labels/depth_ratio", "labels/web_index", "params/rpm_measured"):
-            h.update(np.ascontiguousarray(read(f, key)).tobytes())
-    return h.hexdigest()
 
 
 @dataclass(frozen=True, eq=False)
@@ -296,7 +285,7 @@ def read_lines(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def transplant_signatures(amplitudes: np.ndarray, phases: np.ndarray, signatures: np.ndarray):
     """Healthy records (amplitudes, phases (n, c, K)) with a crack's signature δ (n, c, K complex:
-    the cracked lines minus the healthy twin's, Z = A e^{iφ}; benchmarks/crack_signatures.py) added
+    the cracked lines minus the healthy twin's, Z = A e^{iφ}; `crankcrack signatures`, simulate/signatures.py) added
     to each line's phasor: the record that engine would give if its lines moved by δ, its own
     measurement noise kept. A line the record does not carry (NaN) stays NaN; a line the signature
     does not carry (NaN: outside its own band) is the record's. Returns (amplitudes, phases)."""
@@ -318,8 +307,8 @@ def rpm_partners(rpm_from: np.ndarray, rpm_pool: np.ndarray, tolerance: float, r
 
 def transplant_pool(signatures, data, table: Table, tr: np.ndarray, seed: int, data_sha256: str | None = None):
     """What learn.train's signature_transplant draws from (``signatures``: a
-    benchmarks/crack_signatures.py NPZ of ``data``, made for the training split ``tr`` drawn with
-    ``seed`` or with ``--every-split`` for every cracked sample): the cracked training samples'
+    ``crankcrack signatures`` NPZ of ``data``, of every cracked sample (seed −1), or an older one
+    made for the training split ``tr`` drawn with ``seed``): the cracked training samples'
     positions and signatures, and the healthy training samples (no misfire: its lines are another
     engine's) with their noisy lines and phases. Signatures of rows that are not cracked samples of
     ``data``, of another dataset (its hash, where the file keeps one) or, in a one-split file, of
@@ -327,7 +316,7 @@ def transplant_pool(signatures, data, table: Table, tr: np.ndarray, seed: int, d
     validation and test cracks never reach training."""
     path = Path(signatures)
     if not path.is_file():
-        raise InputError(f"signatures {path}: no such file (make it with benchmarks/crack_signatures.py)")
+        raise InputError(f"signatures {path}: no such file (make it with `crankcrack signatures`)")
     try:
         with np.load(path) as z:
             rows, sig = z["rows"], z["signatures"]

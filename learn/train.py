@@ -94,7 +94,7 @@ class TrainConfig:
     thin_keep: float = 1.0  # ... keep only this seeded share (learn.data.thin_webs); validation/test unchanged
     average_last: int = 10  # > 0: also average the weights of the schedule's last N epochs; kept if its validation loss is lower
     signature_transplant: float = 0.0  # per epoch, this share of the cracked training samples with a signature shown on another engine (learn.data.transplant_signatures)
-    signatures: str | None = None  # their signatures: a benchmarks/crack_signatures.py NPZ of this file's training split
+    signatures: str | None = None  # their signatures: a `crankcrack signatures` NPZ of this file
     transplant_rpm_tolerance: float = 0.005  # the other engine: a healthy training sample within this relative speed
     phase_inputs: str = "crank_angle"  # none | cross_channel | crank_angle | phasor: the lines' phases as inputs (learn.data.phase_rows; a --store-phases file)
 
@@ -163,7 +163,7 @@ def _refuse_option_clashes(cfg: TrainConfig, where: str = "") -> None:
     re-measured records would keep their old phases. depth_mixture weights per-web depths."""
     if cfg.signature_transplant > 0 and cfg.signatures is None:
         raise InputError(f"{where}signature_transplant > 0 without signatures = FILE.npz "
-                         "(benchmarks/crack_signatures.py): no signatures to transplant")
+                         "(`crankcrack signatures`): no signatures to transplant")
     if cfg.signature_transplant > 0 and cfg.noise_augmentation > 0:
         raise InputError(f"{where}signature_transplant > 0 with noise_augmentation > 0: both replace training records; "
                          "use one")

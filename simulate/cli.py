@@ -694,6 +694,27 @@ def _cmd_healthy_table(args) -> int:
     return 0
 
 
+def _cmd_signatures(args) -> int:
+    from .protocol import load_config
+    from .signatures import make_signatures
+
+    try:
+        summary = make_signatures(args.data, load_config(args.config), args.out, min_depth=args.min_depth,
+                                  max_depth=args.max_depth, workers=args.workers, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; finished blocks are kept — rerun the same command to resume", file=sys.stderr)
+        return 130
+    if args.json:
+        print(json.dumps(summary))
+    elif summary["already_complete"]:
+        print(f"{summary['out']}: already complete ({summary['signatures']} signatures of {summary['data']}); nothing to do")
+    else:
+        print(f"{summary['out']}: {summary['signatures']} crack signatures ({summary['min_depth']:g} < a/h ≤ "
+              f"{summary['max_depth']:g}, every split) of {summary['data']}, each checked against its crack index; "
+              f"{summary['simulated_this_run']} simulated in {summary['seconds']:.0f} s")
+    return 0
+
+
 # ----------------------------------------------------------------------------- learn: train, evaluate, diagnose
 
 
@@ -943,6 +964,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_healthy_table)
+
+    p = sub.add_parser("signatures", help="each cracked sample's clean crack signature, for training's signature_transplant",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("data", metavar="FILE.h5", help="a complete `crankcrack generate` file")
+    p.add_argument("--config", required=True, metavar="CONFIG.toml", help="the protocol that made it (checked)")
+    p.add_argument("--out", required=True, metavar="FILE.npz", help="the signatures (a killed run resumes into it)")
+    p.add_argument("--max-depth", type=_float, default=0.2, help="only cracks with a/h at most this")
+    p.add_argument("--min-depth", type=_float, default=0.0, help="... and above this")
+    p.add_argument("--workers", type=_positive_int, default=1, help="local worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(handler=_cmd_signatures)
 
     p = sub.add_parser("train", help="train the crack classifier on a dataset file",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)

@@ -23,6 +23,7 @@ with one line.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -232,3 +233,13 @@ def read(f: h5py.File, key: str, rows=slice(None)) -> np.ndarray:
     except OSError as exc:
         raise InputError(f"{f.filename}: corrupted data in {key!r} (checksum or decompression failed: "
                          f"{str(exc).splitlines()[0]})") from None
+
+
+def dataset_hash(path) -> str:
+    """SHA-256 of a dataset's spectra, labels and params (what a model learned from)."""
+    h = hashlib.sha256()
+    with open_dataset(path) as f:
+        h.update(str(f.attrs["config_sha256"]).encode())
+        for key in ("spectra", "labels/crack_present", "labels/depth_ratio", "labels/web_index", "params/rpm_measured"):
+            h.update(np.ascontiguousarray(read(f, key)).tobytes())
+    return h.hexdigest()

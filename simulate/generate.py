@@ -63,7 +63,7 @@ def sample_signature(config: DatasetConfig, draw) -> tuple[np.ndarray, np.ndarra
     convention Z_k = A_k e^{iφ_k} = 2 c_k, k = 1..K (channels, K), NaN above the sample's band; with
     its clean crack index per channel (the file's meta/crack_index_clean) and whether it was steady.
     The same draw, case and solver settings as :func:`simulate_sample` (issue 7's signature
-    transplant, benchmarks/crack_signatures.py)."""
+    transplant, simulate/signatures.py)."""
     from .fast import run_fast
 
     n_band = band_lines(config.half_orders, config.max_hz, draw.rpm, config.min_half_orders)

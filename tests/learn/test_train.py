@@ -818,7 +818,7 @@ def test_signature_transplant_is_deterministic_changes_training_and_refuses_fore
     with pytest.raises(InputError, match=f"row {healthy_row} is not a cracked sample"):
         train(learnable, tmp_path / "bad", dataclasses.replace(cfg, signatures=str(tmp_path / "bad.npz")), progress=False)
     # A cracked validation sample: refused in a one-split file; an every-split file
-    # (crack_signatures.py --every-split: seed -1) leaves it out, and trains exactly as the
+    # (`crankcrack signatures`: seed -1) leaves it out, and trains exactly as the
     # training split's own rows do. A file made from another dataset is refused by its hash.
     _, va, _ = split_indices(t, TINY.seed)
     val_row = int(t.index[va[t.cracked[va]]][0])

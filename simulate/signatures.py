@@ -1,0 +1,241 @@
+"""Crack signatures of a dataset's cracked samples (``crankcrack signatures``).
+
+A crack adds to an engine's lines: the cracked run's complex lines minus those of the same engine
+with the crack held shut (the healthy twin the fast solver solves beside every cracked run), in a
+file's convention Z_k = A_k e^{iφ_k} = 2 c_k (:func:`simulate.generate.sample_signature`). This
+module simulates the cracked samples of a finished ``crankcrack generate`` file again — the same
+draw, case and solver settings as the generator's, each one checked against the clean crack index
+the file stored for it — and writes their signatures clean, without the record's noise, for
+learn's ``signature_transplant``: a crack shown on another healthy training engine at nearly its
+speed (learn/train.py). Every split's cracks are written; training takes its own split's only
+(learn.data.transplant_pool), so one file serves the random split, the speed split and any seed.
+
+The output (NPZ, written atomically) holds ``rows`` (file rows, ascending), ``signatures``
+(n, channels, K) complex64 with NaN above each sample's band, ``min_depth``/``max_depth``,
+``seed`` = −1 (every split) and the file's ``dataset_sha256``. A killed run resumes from its
+journal (``OUT.journal/``, blocks of :data:`BLOCK` rows written atomically) and loses nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .dataset import OK, dataset_hash, open_dataset, read
+from .errors import InputError
+from .protocol import DatasetConfig, draw_sample
+
+BLOCK = 256  # rows per journal block: a killed run loses at most one block per worker in flight
+INDEX_TOLERANCE = 1e-6  # relative: the file keeps the clean crack index as float32 (≈ 6e-8)
+FORMAT = "crankcrack-crack-signatures"
+
+
+@dataclasses.dataclass(frozen=True)
+class SignaturePlan:
+    """What one signature run makes: the file, its rows and the identity a journal must carry."""
+
+    data: Path
+    dataset_sha256: str
+    min_depth: float
+    max_depth: float
+    rows: np.ndarray  # file rows of the cracked samples with min_depth < a/h ≤ max_depth, ascending
+    stored_index: np.ndarray  # (rows, channels) the file's clean crack index of each
+
+    @property
+    def identity(self) -> str:
+        return json.dumps({"dataset_sha256": self.dataset_sha256, "min_depth": self.min_depth,
+                           "max_depth": self.max_depth, "rows": int(self.rows.size), "block": BLOCK})
+
+    def block(self, number: int) -> np.ndarray:
+        return self.rows[number * BLOCK: (number + 1) * BLOCK]
+
+    @property
+    def n_blocks(self) -> int:
+        return -(-self.rows.size // BLOCK)
+
+
+def plan_signatures(data: str | Path, config: DatasetConfig, min_depth: float = 0.0,
+                    max_depth: float = 0.2) -> tuple[SignaturePlan, DatasetConfig]:
+    """Check that ``config`` is the protocol that made ``data`` and list the cracks to simulate.
+
+    Returns the plan and the config with the file's sample count (a ``--samples`` prefix's draws
+    are the full protocol's). Every refusal is one InputError line."""
+    data = Path(data)
+    if not 0.0 <= min_depth < max_depth <= 1.0:
+        raise InputError(f"--min-depth {min_depth} / --max-depth {max_depth}: need 0 ≤ min < max ≤ 1 (a/h)")
+    with open_dataset(data) as f:  # foreign, damaged or unfinished: one line from open_dataset
+        a = f.attrs
+        checks = (("protocol", a.get("config_toml"), config.text),
+                  ("crankshaft file", a.get("crankshaft_toml"), Path(config.crankshaft_file).read_text(encoding="utf-8")),
+                  ("engine file", a.get("engine_toml"), Path(config.engine_file).read_text(encoding="utf-8")))
+        for what, theirs, ours in checks:
+            if theirs != ours:
+                raise InputError(f"--config {config.source}: its {what} is not the one that made {data}")
+        config = dataclasses.replace(config, samples=int(a["n_samples"]))
+        if a.get("config_sha256") != config.digest:
+            raise InputError(f"--config {config.source}: not the protocol that made {data} (config digest differs)")
+        status = read(f, "meta/status")
+        cracked = read(f, "labels/crack_present") == 1
+        depth = read(f, "labels/depth_ratio")
+        index = read(f, "meta/crack_index_clean")
+    rows = np.flatnonzero((status == OK) & cracked & (depth > min_depth) & (depth <= max_depth))
+    if rows.size == 0:
+        raise InputError(f"{data}: no cracked sample with {min_depth} < a/h ≤ {max_depth}")
+    plan = SignaturePlan(data, dataset_hash(data), float(min_depth), float(max_depth), rows, index[rows])
+    return plan, config
+
+
+def signature_block(config: DatasetConfig, rows: np.ndarray, stored_index: np.ndarray) -> np.ndarray:
+    """The signatures of ``rows`` (runs in a worker), each checked against the file's crack index."""
+    from threadpoolctl import threadpool_limits
+
+    from .generate import sample_signature
+
+    out = np.empty((rows.size, len(config.channels), config.half_orders), np.complex64)
+    # One BLAS thread, as the generator: the same bits whatever the worker count.
+    with threadpool_limits(1):
+        for i, row in enumerate(rows):
+            sig, index, steady = sample_signature(config, draw_sample(config, int(row)))
+            ref = stored_index[i]
+            dev = float(np.max(np.abs(index - ref) / np.maximum(np.abs(ref), 1e-30)))
+            if not steady or dev > INDEX_TOLERANCE:
+                raise InputError(f"row {int(row)}: not the file's sample (clean crack index off by {dev:.2g}, "
+                                 f"steady {steady}): the file was made by another crankcrack or another protocol")
+            out[i] = sig
+    return out
+
+
+def journal_path(out: Path) -> Path:
+    return out.with_name(out.name + ".journal")
+
+
+def _block_file(journal: Path, number: int) -> Path:
+    return journal / f"block_{number:06d}.npy"
+
+
+def _save_block(journal: Path, number: int, sigs: np.ndarray) -> None:
+    final = _block_file(journal, number)
+    tmp = journal / f".{final.name}.tmp"
+    with open(tmp, "wb") as fh:
+        np.save(fh, sigs)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, final)
+
+
+def _journaled(journal: Path, plan: SignaturePlan) -> dict[int, np.ndarray]:
+    """The journal's finished blocks (a block cut short by a crash is dropped and made again)."""
+    found = {}
+    for number in range(plan.n_blocks):
+        path = _block_file(journal, number)
+        if path.is_file():
+            try:
+                sigs = np.load(path, allow_pickle=False)
+            except (OSError, ValueError):
+                path.unlink()
+                continue
+            if sigs.shape[0] == plan.block(number).size:
+                found[number] = sigs
+    return found
+
+
+def _block_results(config: DatasetConfig, plan: SignaturePlan, todo: list[int], workers: int):
+    """Yield (block number, signatures) as blocks finish; at most two blocks per worker in flight."""
+    def job(n):
+        rows = plan.block(n)
+        return config, rows, plan.stored_index[n * BLOCK: n * BLOCK + rows.size]
+
+    if workers == 1:
+        for n in todo:
+            yield n, signature_block(*job(n))
+        return
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    # Spawned, not forked, as the generator's workers.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pending = iter(todo)
+        running = {pool.submit(signature_block, *job(n)): n for n in
+                   (next(pending) for _ in range(min(2 * workers, len(todo))))}
+        while running:
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                n = running.pop(fut)
+                yield n, fut.result()
+                nxt = next(pending, None)
+                if nxt is not None:
+                    running[pool.submit(signature_block, *job(nxt))] = nxt
+
+
+def make_signatures(data: str | Path, config: DatasetConfig, out: str | Path, min_depth: float = 0.0,
+                    max_depth: float = 0.2, workers: int = 1, progress: bool = True) -> dict:
+    """Write the signatures of ``data``'s cracked samples with min_depth < a/h ≤ max_depth to ``out``
+    (or finish a killed run of the same command); returns a summary."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    if workers < 1:
+        raise InputError(f"--workers {workers}: must be ≥ 1")
+    if not out.parent.is_dir():
+        raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    plan, config = plan_signatures(data, config, min_depth, max_depth)
+    journal = journal_path(out)
+    summary = {"out": str(out), "data": str(data), "dataset_sha256": plan.dataset_sha256, "signatures": int(plan.rows.size),
+               "min_depth": plan.min_depth, "max_depth": plan.max_depth}
+    if not journal.is_dir() and out.exists():
+        if _same_signatures(out, plan):
+            return {**summary, "already_complete": True, "simulated_this_run": 0, "seconds": 0.0}
+        raise InputError(f"--out {out}: exists (not these signatures of {data}); choose another file or delete it")
+    if journal.is_dir():  # an unfinished run: it must be this one
+        ident = journal / "plan.json"
+        found = ident.read_text() if ident.is_file() else ""
+        if found and found != plan.identity:
+            raise InputError(f"{journal}: an unfinished run of another file or depth range is there; finish it with "
+                             "its own command, or delete the folder")
+        ident.write_text(plan.identity)
+    else:
+        journal.mkdir()
+        (journal / "plan.json").write_text(plan.identity)
+    blocks = _journaled(journal, plan)
+    todo = [n for n in range(plan.n_blocks) if n not in blocks]
+    done = sum(plan.block(n).size for n in blocks)
+    if progress and blocks:
+        print(f"resuming: {done} signatures journaled", file=sys.stderr)
+    started = time.perf_counter()
+    bar = tqdm(total=plan.rows.size, initial=done, unit="sim", desc=f"signatures {out.name}", file=sys.stderr,
+               disable=not progress, smoothing=0.05, mininterval=1.0)
+    try:
+        for number, sigs in _block_results(config, plan, todo, workers):
+            _save_block(journal, number, sigs)
+            blocks[number] = sigs
+            bar.update(sigs.shape[0])
+    finally:
+        bar.close()
+    signatures = np.concatenate([blocks[n] for n in range(plan.n_blocks)])
+    tmp = out.with_name(f".{out.name}.building.npz")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, format=np.array(FORMAT), rows=plan.rows.astype(np.int64), signatures=signatures,
+                 min_depth=np.array(plan.min_depth), max_depth=np.array(plan.max_depth), seed=np.array(-1),
+                 dataset_sha256=np.array(plan.dataset_sha256))
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, out)
+    shutil.rmtree(journal)
+    return {**summary, "already_complete": False, "simulated_this_run": int(plan.rows.size - done),
+            "seconds": time.perf_counter() - started}
+
+
+def _same_signatures(path: Path, plan: SignaturePlan) -> bool:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return (str(z["dataset_sha256"]) == plan.dataset_sha256 and float(z["min_depth"]) == plan.min_depth
+                    and float(z["max_depth"]) == plan.max_depth and np.array_equal(z["rows"], plan.rows))
+    except Exception:  # not an npz, or another one
+        return False
