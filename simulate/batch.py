@@ -12,6 +12,7 @@ one, consecutive cases of a chunk that differ only in their operating point shar
 from __future__ import annotations
 
 import itertools
+import os
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from .fast import FastModelCache, FastSettings, run_fast
 from .loads import OperatingPoint
 from .simulation import SolverSettings, run_simulation
 from .spectra import CHANNELS
+from .workers import exit_with_parent
 
 
 @dataclass(frozen=True)
@@ -89,7 +91,7 @@ def simulate_batch(cases: Iterable[Case], solver: str = "fast", fast: FastSettin
         for chunk in chunks:
             yield from _run_chunk(chunk, solver, fast, keep_signals)
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
         pending: deque = deque()
         for chunk in itertools.islice(chunks, 2 * workers):
             pending.append(pool.submit(_run_chunk, chunk, solver, fast, keep_signals))

@@ -31,6 +31,7 @@ from .dataset import FAILED, OK, Stored, create, fields, mark_complete, signal_s
 from .errors import InputError, SolverError
 from .numerics import unpinned_kernels
 from .protocol import DatasetConfig, SampleDraw, band_lines, draw_sample, sample_case
+from .workers import exit_with_parent
 
 JOURNAL_SUFFIX = ".journal"
 _JOURNAL_ID = "config.sha256"
@@ -397,7 +398,8 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     # Spawned, not forked: a forked worker would inherit the writer's open HDF5 handle.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
         pending = iter(todo)
         running = {pool.submit(simulate_chunk, config, n, stored) for n in
                    (next(pending) for _ in range(min(2 * workers, len(todo))))}

@@ -23,12 +23,14 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
+import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
+from .workers import exit_with_parent
 
 FORMAT = "crankcrack-healthy-table"
 VERSION = 1
@@ -181,7 +183,7 @@ def build_healthy_table(config, rpm_step: float = 0.005, pressure_step_mpa: floa
     if workers > 1:
         from multiprocessing import get_context
 
-        with get_context("spawn").Pool(workers) as pool:
+        with get_context("spawn").Pool(workers, initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
             lines = []
             for v in pool.imap(_job, jobs, chunksize=8):
                 lines.append(v)

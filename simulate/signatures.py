@@ -31,6 +31,7 @@ import numpy as np
 from .dataset import OK, dataset_hash, open_dataset, read
 from .errors import InputError
 from .protocol import DatasetConfig, draw_sample
+from .workers import exit_with_parent
 
 BLOCK = 256  # rows per journal block: a killed run loses at most one block per worker in flight
 INDEX_TOLERANCE = 1e-6  # relative: the file keeps the clean crack index as float32 (≈ 6e-8)
@@ -160,7 +161,8 @@ def _block_results(config: DatasetConfig, plan: SignaturePlan, todo: list[int], 
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     # Spawned, not forked, as the generator's workers.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
         pending = iter(todo)
         running = {pool.submit(signature_block, *job(n)): n for n in
                    (next(pending) for _ in range(min(2 * workers, len(todo))))}

@@ -106,9 +106,29 @@ def test_same_file_on_a_dask_local_cluster(serial_run, smoke_config, tmp_path):
     assert_identical(contents(serial_run[0]), contents(out))
 
 
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux /proc; empty elsewhere)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _running(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def test_sigkill_mid_run_then_rerun_completes_the_same_file(serial_run, tmp_path):
     out = tmp_path / "killed.h5"
-    cmd = [sys.executable, "-m", "simulate.cli", "generate", str(SMOKE), "--out", str(out), "--quiet"]
+    cmd = [sys.executable, "-m", "simulate.cli", "generate", str(SMOKE), "--out", str(out), "--quiet", "--workers", "2"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     journal = journal_path(out)
     deadline = time.time() + 120
@@ -117,8 +137,18 @@ def test_sigkill_mid_run_then_rerun_completes_the_same_file(serial_run, tmp_path
             break
         time.sleep(0.02)
     assert proc.poll() is None, proc.stderr.read().decode()
+    workers = _children(proc.pid)
+    assert len(workers) >= 2 or not Path("/proc").is_dir()  # the two workers (and the resource tracker)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    # Its workers end too (simulate/workers.py), instead of blocking for ever on a result nobody reads.
+    deadline = time.time() + 30
+    while time.time() < deadline and any(map(_running, workers)):
+        time.sleep(0.1)
+    left = [w for w in workers if _running(w)]
+    for w in left:
+        os.kill(w, signal.SIGKILL)
+    assert not left, f"workers {left} outlived the killed run"
     # What the kill left is refused by readers: marked unfinished, or damaged when the kill landed
     # inside an HDF5 write (CI saw it once); the rerun rebuilds the file from the journal either way.
     with pytest.raises(InputError, match="incomplete dataset|damaged dataset") as refused:
