@@ -9,7 +9,13 @@ one is within the reference's own error. The whole grid takes hours on 2 cores (
 half step is the cost); ``--quick`` runs the 1500 rpm, 40-harmonic slice.
 
     OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py [--quick] [--json OUT.json]
-        [--truth-step-us 2.5] [--only RPM,HARM,ELEMENT,DEPTH ...]
+        [--truth-step-us 2.5] [--rpm RPM ...] [--only RPM,HARM,ELEMENT,DEPTH ...]
+
+The whole grid against the reference at an eighth of its step, as two processes (≈ 45 min on 2 cores):
+
+    OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py --truth-step-us 0.625 --rpm 600 --json grid600.json &
+    OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py --truth-step-us 0.625 --rpm 1500 3000 --json gridhi.json
+    python benchmarks/grid_summary.py grid600.json gridhi.json
 
 Where the fast solver's error is as small as the truth's own (linear channels, shallow cracks),
 "within the reference's error" is decided by the truth's error: rerun such a case with
@@ -49,12 +55,18 @@ def main():
     parser.add_argument("--json", metavar="OUT.json")
     parser.add_argument("--truth-step-us", type=float, default=2.5,
                         help="the truth's time step (default 2.5 µs, half the reference's default)")
+    parser.add_argument("--rpm", type=float, nargs="+", metavar="RPM",
+                        help="only the grid's cases at these speeds (of 600, 1500, 3000), e.g. to run the grid as two processes")
     parser.add_argument("--only", action="append", metavar="RPM,HARM,ELEMENT,DEPTH",
                         help="run only this case (repeatable), e.g. 600,40,5,0.05 or 1500,all,0,0")
     args = parser.parse_args()
     crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
     engine = load_engine(DATA / "engines" / "paper_engine.toml")
     rpms, harmonics = ((1500.0,), (40,)) if args.quick else ((600.0, 1500.0, 3000.0), (40, None))
+    if args.rpm:
+        if not set(args.rpm) <= set(rpms):
+            parser.error(f"--rpm: the grid's speeds are {', '.join(f'{r:g}' for r in rpms)}")
+        rpms = tuple(args.rpm)
     cases = []
     for rpm in rpms:
         for harm in harmonics:
