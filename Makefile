@@ -7,7 +7,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test bench install clean solid-tools
+.PHONY: demo test bench install clean solid-tools acceptance
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -41,6 +41,51 @@ demo: $(STAMP)
 	@echo "demo done. Reports: $(CURDIR)/reports/physics_report.html"
 	@echo "                    $(CURDIR)/reports/model_report.html"
 	@echo "Data, model and evaluation: $(CURDIR)/runs/demo/"
+
+# Issue 7's acceptance figures from nothing, ≈ 3.5 h on 2 cores (README, "Results on the realistic
+# protocol"): the 45,000-simulation training file (85 min) and the 5,000-simulation 30 dB test file,
+# the crack signatures (17.5 min), the acceptance model (≈ 9 min), its evaluation against the
+# baselines (≈ 17 min) and four speed-split runs (≈ 8 min each) scored by speed_extrapolation.py.
+# Each step leaves a stamp in runs/acceptance/ when it has finished: rerunning `make acceptance`
+# skips finished steps, and an interrupted generate or signatures run resumes where it stopped.
+ACC := runs/acceptance
+SPEED_SEEDS := 0 1 2 3
+acceptance: $(ACC)/.evaluated $(ACC)/speed_extrapolation.txt
+	@echo
+	@echo "acceptance figures: $(CURDIR)/$(ACC)/eval/metrics.json"
+	@echo "                    $(CURDIR)/$(ACC)/speed_extrapolation.txt"
+
+$(ACC)/.data45k: | $(STAMP)
+	@mkdir -p $(ACC)
+	OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases
+	@touch $@
+
+$(ACC)/.test30db: | $(STAMP)
+	@mkdir -p $(ACC)
+	OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact_snr30.toml --samples 5000 --out runs/union_intact_snr30.h5 --workers 2 --store-phases
+	@touch $@
+
+# train_transplant_45k.toml reads its signatures from runs/signatures45k.npz.
+$(ACC)/.signatures: $(ACC)/.data45k
+	OMP_NUM_THREADS=1 $(CC) signatures runs/union_intact45k.h5 --config data/configs/realistic_union_intact.toml --max-depth 0.2 --out runs/signatures45k.npz --workers 2
+	@touch $@
+
+$(ACC)/.trained: $(ACC)/.signatures
+	$(CC) train --data runs/union_intact45k.h5 --out $(ACC)/model --config data/configs/train_transplant_45k.toml
+	@touch $@
+
+$(ACC)/.evaluated: $(ACC)/.trained $(ACC)/.test30db
+	$(CC) evaluate --model $(ACC)/model/model.pt --data runs/union_intact_snr30.h5 --out $(ACC)/eval
+	@touch $@
+
+$(ACC)/.speed%: $(ACC)/.signatures
+	$(CC) train --data runs/union_intact45k.h5 --out $(ACC)/speed_s$* --config data/configs/train_speed_extrapolation_transplant_45k.toml --seed $*
+	@touch $@
+
+$(ACC)/speed_extrapolation.txt: $(ACC)/.trained $(foreach s,$(SPEED_SEEDS),$(ACC)/.speed$(s))
+	$(PY) benchmarks/speed_extrapolation.py $(ACC)/model/model.pt $(foreach s,$(SPEED_SEEDS),$(ACC)/speed_s$(s)/model.pt) --bootstrap 200 > $@.partial
+	@mv $@.partial $@
+	@cat $@
 
 # CalculiX for the solid-FE check; without it (no root, no network) that one test is skipped.
 solid-tools:

@@ -35,6 +35,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -381,7 +382,10 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         # (docs/classifier.md, "Every method past the trained speeds"), so diagnose says so.
         "training_rpm": [float(table.rpm[tr].min()), float(table.rpm[tr].max())],
     }
-    torch.save(checkpoint, out_dir / "model.pt")
+    # Written whole or not at all: a run killed inside torch.save leaves no model.pt that looks complete.
+    partial = out_dir / ".model.pt.partial"
+    torch.save(checkpoint, partial)
+    os.replace(partial, out_dir / "model.pt")
     np.savez(out_dir / "split.npz", train=table.index[tr], validation=table.index[va], test=table.index[te])
     (out_dir / "history.json").write_text(json.dumps(history, indent=1))
     return {"model": str(out_dir / "model.pt"), "best_epoch": best_epoch, "epochs_run": len(history),

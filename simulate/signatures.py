@@ -237,7 +237,8 @@ def make_signatures(data: str | Path, config: DatasetConfig, out: str | Path, mi
 def _same_signatures(path: Path, plan: SignaturePlan) -> bool:
     try:
         with np.load(path, allow_pickle=False) as z:
-            return (str(z["dataset_sha256"]) == plan.dataset_sha256 and float(z["min_depth"]) == plan.min_depth
+            min_depth = float(z["min_depth"]) if "min_depth" in z.files else 0.0  # files of the benchmark script it replaced
+            return (str(z["dataset_sha256"]) == plan.dataset_sha256 and min_depth == plan.min_depth
                     and float(z["max_depth"]) == plan.max_depth and np.array_equal(z["rows"], plan.rows))
     except Exception:  # not an npz, or another one
         return False
