@@ -31,7 +31,7 @@ from .dataset import FAILED, OK, Stored, create, fields, mark_complete, signal_s
 from .errors import InputError, SolverError
 from .numerics import unpinned_kernels
 from .protocol import DatasetConfig, SampleDraw, band_lines, draw_sample, sample_case
-from .workers import exit_with_parent
+from .workers import spawned_results
 
 JOURNAL_SUFFIX = ".journal"
 _JOURNAL_ID = "config.sha256"
@@ -390,26 +390,7 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
                 if nxt is not None:
                     stream.add(client.submit(simulate_chunk, config, nxt, stored, pure=False))
         return
-    if workers == 1:
-        for n in todo:
-            yield simulate_chunk(config, n, stored)
-        return
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    # Spawned, not forked: a forked worker would inherit the writer's open HDF5 handle.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
-        pending = iter(todo)
-        running = {pool.submit(simulate_chunk, config, n, stored) for n in
-                   (next(pending) for _ in range(min(2 * workers, len(todo))))}
-        while running:
-            done, running = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield fut.result()
-                nxt = next(pending, None)
-                if nxt is not None:
-                    running.add(pool.submit(simulate_chunk, config, nxt, stored))
+    yield from spawned_results(simulate_chunk, ((config, n, stored) for n in todo), workers)
 
 
 def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,

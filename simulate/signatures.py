@@ -31,7 +31,7 @@ import numpy as np
 from .dataset import OK, dataset_hash, open_dataset, read
 from .errors import InputError
 from .protocol import DatasetConfig, draw_sample
-from .workers import exit_with_parent
+from .workers import spawned_results
 
 BLOCK = 256  # rows per journal block: a killed run loses at most one block per worker in flight
 INDEX_TOLERANCE = 1e-6  # relative: the file keeps the clean crack index as float32 (≈ 6e-8)
@@ -147,33 +147,14 @@ def _journaled(journal: Path, plan: SignaturePlan) -> dict[int, np.ndarray]:
     return found
 
 
+def _numbered_block(number: int, config: DatasetConfig, rows: np.ndarray, stored_index: np.ndarray):
+    return number, signature_block(config, rows, stored_index)
+
+
 def _block_results(config: DatasetConfig, plan: SignaturePlan, todo: list[int], workers: int):
-    """Yield (block number, signatures) as blocks finish; at most two blocks per worker in flight."""
-    def job(n):
-        rows = plan.block(n)
-        return config, rows, plan.stored_index[n * BLOCK: n * BLOCK + rows.size]
-
-    if workers == 1:
-        for n in todo:
-            yield n, signature_block(*job(n))
-        return
-    import multiprocessing
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    # Spawned, not forked, as the generator's workers.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
-        pending = iter(todo)
-        running = {pool.submit(signature_block, *job(n)): n for n in
-                   (next(pending) for _ in range(min(2 * workers, len(todo))))}
-        while running:
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                n = running.pop(fut)
-                yield n, fut.result()
-                nxt = next(pending, None)
-                if nxt is not None:
-                    running[pool.submit(signature_block, *job(nxt))] = nxt
+    """Yield (block number, signatures) as blocks finish."""
+    jobs = ((n, config, plan.block(n), plan.stored_index[n * BLOCK: n * BLOCK + plan.block(n).size]) for n in todo)
+    yield from spawned_results(_numbered_block, jobs, workers)
 
 
 def make_signatures(data: str | Path, config: DatasetConfig, out: str | Path, min_depth: float = 0.0,

@@ -12,6 +12,7 @@ the parent's pid, so it changes no result.
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 import time
@@ -31,3 +32,28 @@ def exit_with_parent(parent_pid: int, poll_s: float = POLL_S) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, name="crankcrack-exit-with-parent", daemon=True).start()
+
+
+def spawned_results(func, jobs, workers: int):
+    """Yield ``func(*args)`` for each ``args`` of ``jobs`` as they finish (in order, in this process,
+    for one worker), on ``workers`` spawned processes that end with this one, with at most two jobs
+    per worker in flight so that memory stays bounded for any number of jobs. Spawned, not forked:
+    a forked worker would inherit the caller's open HDF5 handles."""
+    jobs = iter(jobs)
+    if workers == 1:
+        for args in jobs:
+            yield func(*args)
+        return
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
+        running = {pool.submit(func, *args) for args in itertools.islice(jobs, 2 * workers)}
+        while running:
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
+                nxt = next(jobs, None)
+                if nxt is not None:
+                    running.add(pool.submit(func, *nxt))
