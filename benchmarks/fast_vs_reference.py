@@ -9,7 +9,8 @@ one is within the reference's own error. The whole grid takes hours on 2 cores (
 half step is the cost); ``--quick`` runs the 1500 rpm, 40-harmonic slice.
 
     OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py [--quick] [--json OUT.json]
-        [--truth-step-us 2.5] [--rpm RPM ...] [--only RPM,HARM,ELEMENT,DEPTH ...]
+        [--truth reference|exact] [--truth-step-us 2.5] [--fast-step-us 10] [--rpm RPM ...]
+        [--only RPM,HARM,ELEMENT,DEPTH ...]
 
 The whole grid against the reference at an eighth of its step, as two processes (≈ 45 min on 2 cores):
 
@@ -20,6 +21,22 @@ The whole grid against the reference at an eighth of its step, as two processes 
 Where the fast solver's error is as small as the truth's own (linear channels, shallow cracks),
 "within the reference's error" is decided by the truth's error: rerun such a case with
 ``--only`` against a finer truth (``--truth-step-us 1.25``) to see which solver is off.
+
+``--truth exact`` replaces the reference's refinement by the exact solution of the same model: the
+fast solver's algorithm with nothing reduced — every mode of the 456-dof model in the basis (so
+no static correction is left to make) and a 1.25 µs switch-detection grid — i.e. exact
+propagation of the full model between switches located on the exact g(t). It is the limit the
+reference's step refinement tends to, reached without the refinement: on the chattering webs,
+where the reference converges at an observed order of 0.16–0.73, the full-basis run's lines change
+by < 3e-9 from a 2.5 to a 0.625 µs grid (docs/fast_solver.md). It still shares the crack model,
+the damping and ε with both solvers; it is a truth for the solvers, not for the physics.
+
+    OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py --truth exact --rpm 600 --json exact600.json &
+    OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py --truth exact --rpm 1500 3000 --json exacthi.json
+    python benchmarks/grid_summary.py exact600.json exacthi.json
+
+``--fast-step-us 2.5`` scores the fast solver on the switch grid that finds every switch of a
+chattering web instead of its 10 µs default.
 """
 
 import argparse
@@ -32,12 +49,22 @@ import numpy as np
 from simulate.assembly import Crack
 from simulate.crankshaft import load_crankshaft
 from simulate.engine import load_engine
-from simulate.fast import run_fast
+from simulate.fast import FastSettings, run_fast
 from simulate.loads import OperatingPoint
 from simulate.simulation import SolverSettings, run_simulation
 from simulate.spectra import CHANNELS
 
 DATA = Path(__file__).resolve().parents[1] / "data"
+# --truth exact: a cutoff above every mode of the model (the basis is then the whole model) and a
+# switch grid at which the full model's lines stop moving (< 3e-9 from 2.5 to 0.625 µs, web 34).
+EXACT = FastSettings(cutoff_hz=1e9, check_step_s=1.25e-6)
+
+
+def worst_line(run, truth, ch):
+    """Worst relative error over the lines above 1e-3 of the truth's largest (the 1% clause)."""
+    t = truth.half_orders[ch][1:]
+    big = t > 1e-3 * t.max()
+    return float(np.max(np.abs(run.half_orders[ch][1:][big] / t[big] - 1)))
 
 
 def errors(run, truth, ch):
@@ -53,8 +80,14 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", metavar="OUT.json")
+    parser.add_argument("--truth", choices=("reference", "exact"), default="reference",
+                        help="reference: the reference at --truth-step-us (the issue's truth); exact: the full "
+                             "model propagated exactly (every mode, 1.25 µs switch grid)")
+    parser.add_argument("--fast-step-us", type=float, default=None,
+                        help="the fast solver's switch grid (default: FastSettings', 10 µs; 2.5 finds every "
+                             "switch of a chattering web)")
     parser.add_argument("--truth-step-us", type=float, default=2.5,
-                        help="the truth's time step (default 2.5 µs, half the reference's default)")
+                        help="the reference truth's time step (default 2.5 µs, half the reference's default)")
     parser.add_argument("--rpm", type=float, nargs="+", metavar="RPM",
                         help="only the grid's cases at these speeds (of 600, 1500, 3000), e.g. to run the grid as two processes")
     parser.add_argument("--only", action="append", metavar="RPM,HARM,ELEMENT,DEPTH",
@@ -79,37 +112,47 @@ def main():
         for text in args.only:
             rpm, harm, element, depth = text.split(",")
             cases.append((float(rpm), None if harm == "all" else int(harm), int(element) or None, float(depth)))
+    fast_settings = FastSettings() if args.fast_step_us is None else FastSettings(check_step_s=args.fast_step_us * 1e-6)
     rows, passed = [], 0
     for rpm, harm, element, depth in cases:
         point = OperatingPoint(rpm, harmonics=harm)
         crack = Crack(element, depth) if element else None
         t = time.process_time()
-        fast = run_fast(crank, engine, point, crack)
+        fast = run_fast(crank, engine, point, crack, fast=fast_settings)
         t_fast = time.process_time() - t
         t = time.process_time()
         ref = run_simulation(crank, engine, point, crack, SolverSettings())
         t_ref = time.process_time() - t
-        truth = run_simulation(crank, engine, point, crack, SolverSettings(max_time_step_s=args.truth_step_us * 1e-6))
+        t = time.process_time()
+        if args.truth == "exact":
+            truth = run_fast(crank, engine, point, crack, fast=EXACT)
+        else:
+            truth = run_simulation(crank, engine, point, crack, SolverSettings(max_time_step_s=args.truth_step_us * 1e-6))
+        t_truth = time.process_time() - t
         label = f"{rpm:5.0f} rpm, {'all' if harm is None else harm:>3} harmonics, " + (
             f"element {element:2d} a/h {depth:.2f}" if element else "no crack")
-        print(f"{label}: reference {t_ref:.1f} s, fast {t_fast:.2f} s ({t_ref / t_fast:.0f}x), "
+        truth_cycles = truth.cycles_simulated if args.truth == "exact" else 16
+        print(f"{label}: reference {t_ref:.1f} s, fast {t_fast:.2f} s ({t_ref / t_fast:.0f}x), truth {t_truth:.1f} s, "
               f"fast cycles {fast.cycles_simulated}, switches/cycle fast "
-              f"{fast.switch_times_s.size / fast.cycles_simulated:.0f} reference {ref.switch_times_s.size / 16:.0f}")
+              f"{fast.switch_times_s.size / fast.cycles_simulated:.0f} reference {ref.switch_times_s.size / 16:.0f} "
+              f"truth {truth.switch_times_s.size / truth_cycles:.0f}", flush=True)
         ok_case = True
-        row = {"rpm": rpm, "harmonics": harm, "element": element, "depth": depth, "channels": {}}
+        row = {"rpm": rpm, "harmonics": harm, "element": element, "depth": depth, "truth": args.truth,
+               "fast_step_s": fast_settings.check_step_s, "channels": {}}
         for ch in CHANNELS:
             (m_ref, rc_ref), (m_fast, rc_fast) = errors(ref, truth, ch), errors(fast, truth, ch)
             ok = m_fast <= m_ref and (rc_fast <= rc_ref or element is None)
+            w_ref, w_fast = worst_line(ref, truth, ch), worst_line(fast, truth, ch)
             if ch in ("torsion", "axial"):
-                t_lines = truth.half_orders[ch][1:]
-                big = t_lines > 1e-3 * t_lines.max()
-                ok = ok and bool(np.all(np.abs(fast.half_orders[ch][1:][big] / t_lines[big] - 1) < 0.01))
+                ok = ok and w_fast < 0.01
             ok_case &= ok
             row["channels"][ch] = {"median_ref": m_ref, "median_fast": m_fast, "rc_ref": rc_ref,
-                                   "rc_fast": rc_fast, "rc_truth": float(truth.crack_index[ch]), "ok": ok}
+                                   "rc_fast": rc_fast, "rc_truth": float(truth.crack_index[ch]),
+                                   "worst_ref": w_ref, "worst_fast": w_fast, "ok": ok}
             rc_text = (f"R_c {rc_ref:.2e} ref | {rc_fast:.2e} fast (truth {truth.crack_index[ch]:.2e})" if element else
                        "R_c n/a (no crack: both are round-off)")
-            print(f"    {ch:16s} median {m_ref:.2e} ref | {m_fast:.2e} fast   {rc_text}  {'ok' if ok else 'OVER'}")
+            print(f"    {ch:16s} median {m_ref:.2e} ref | {m_fast:.2e} fast   {rc_text}   worst line {w_ref:.1e} ref | "
+                  f"{w_fast:.1e} fast  {'ok' if ok else 'OVER'}")
         passed += ok_case
         rows.append(row)
     print(f"{passed}/{len(cases)} cases with the fast solver within the reference's own error everywhere")

@@ -6,7 +6,9 @@ come in two files).
 
 A check is one channel of one case. Clauses, as fast_vs_reference.py decides them: the fast
 solver's median line error ≤ the reference's; its R_c error ≤ the reference's (cracked cases
-only); "ok" = every clause, the torsion and axial lines within 1% included.
+only); "ok" = every clause, the torsion and axial lines within 1% included. Files that keep each
+channel's worst line error (since `--truth exact`) also get the 1% clause's tally for both solvers
+and the fast solver's largest torsion and axial errors.
 """
 
 import argparse
@@ -45,6 +47,15 @@ def main():
     print(f"{n - passed} checks over, {only_lines} of them only on 'torsion and axial lines within 1%'")
     print("checks passing per slice (rpm, harmonics): " + ", ".join(
         f"{rpm:.0f} rpm {harm}: {count}" for (rpm, harm), count in sorted(per_slice.items(), key=lambda kv: (kv[0][0], str(kv[0][1])))))
+    worst = [(check["worst_fast"], check["worst_ref"], ch, row) for row in rows
+             for ch, check in row["channels"].items() if ch in ("torsion", "axial") and "worst_fast" in check]
+    if worst:
+        print(f"torsion and axial lines within 1%: fast {sum(w < 0.01 for w, _, _, _ in worst)}/{len(worst)}, "
+              f"reference {sum(r < 0.01 for _, r, _, _ in worst)}/{len(worst)}; the fast solver's largest:")
+        for w, r, ch, row in sorted(worst, key=lambda x: -x[0])[:8]:
+            case = (f"element {row['element']} a/h {row['depth']:.2f}" if row["element"] else "no crack")
+            print(f"    {w:.2e} (reference {r:.2e}) {ch}, {row['rpm']:.0f} rpm, "
+                  f"{'all' if row['harmonics'] is None else row['harmonics']} harmonics, {case}")
 
 
 if __name__ == "__main__":

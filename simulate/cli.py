@@ -308,12 +308,14 @@ def _cmd_crack_sweep(args) -> int:
 def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int | None = 40,
                  cycles: int = 16, engine: str | Path | None = None, time_step_s: float | None = None,
                  discard: int | None = None, peak_pressure_mpa: float | None = None,
-                 band_half_orders: int = 240, progress: bool = False, solver: str = "fast"):
+                 band_half_orders: int = 240, progress: bool = False, solver: str = "fast",
+                 cutoff_hz: float | None = None):
     """One breathing-crack simulation from files; returns (result, crankshaft, engine).
 
     ``solver="fast"`` (simulate.fast: exact propagation in a reduced basis, runs until steady;
-    ``time_step_s`` is its switch-detection grid, default 10 µs) or ``"reference"`` (HHT-α on the
-    full model, ``cycles`` cycles at ``time_step_s``, default 5 µs).
+    ``time_step_s`` is its switch-detection grid, default 10 µs, ``cutoff_hz`` the highest
+    closed-state mode kept, default 20 kHz) or ``"reference"`` (HHT-α on the full model,
+    ``cycles`` cycles at ``time_step_s``, default 5 µs).
     """
     from .crankshaft import load_crankshaft
     from .engine import load_engine
@@ -331,15 +333,25 @@ def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int 
         raise InputError(f"--peak-pressure {peak_pressure_mpa:g}: must be > 0 MPa")
     if solver not in ("fast", "reference"):
         raise InputError(f"--solver {solver}: must be 'fast' or 'reference'")
+    if cutoff_hz is not None and solver != "fast":
+        raise InputError("--cutoff-hz: only the fast solver reduces the model (--solver fast)")
+    if cutoff_hz is not None and not (np.isfinite(cutoff_hz) and cutoff_hz > 0):
+        raise InputError(f"--cutoff-hz {cutoff_hz:g}: must be > 0 Hz")
     if discard is None:
         discard = min(6, cycles - 2)
     settings = SolverSettings(max_time_step_s=time_step_s or 5e-6, cycles=cycles, discard_cycles=discard)
     point = OperatingPoint(float(rpm), None if peak_pressure_mpa is None else peak_pressure_mpa * 1e6,
                            harmonics, band_half_orders)
     if solver == "fast":
+        from dataclasses import replace
+
         from .fast import FastSettings, run_fast
 
-        fast = FastSettings() if time_step_s is None else FastSettings(check_step_s=time_step_s)
+        fast = FastSettings()
+        if time_step_s is not None:
+            fast = replace(fast, check_step_s=time_step_s)
+        if cutoff_hz is not None:
+            fast = replace(fast, cutoff_hz=cutoff_hz)
         return run_fast(crank, eng, point, crack, settings, fast), crank, eng
     bar = callback = None
     if progress:
@@ -376,6 +388,7 @@ def simulate_summary(result) -> dict:
         "cycles_analysed": 1 if result.solver == "fast" else result.settings.analysed_cycles,
         "cycles_simulated": result.cycles_simulated or result.settings.cycles,
         "solver": result.solver,
+        "ritz_vectors": int(result.reduced_size) if result.solver == "fast" else None,
     }
 
 
@@ -412,7 +425,8 @@ def _cmd_simulate(args) -> int:
     harmonics = None if args.harmonics == "all" else int(args.harmonics)
     result, crank, eng = run_simulate(args.crankshaft, args.rpm, crack, harmonics, args.cycles,
                                       args.engine, args.time_step, args.discard,
-                                      args.peak_pressure, progress=True, solver=args.solver)
+                                      args.peak_pressure, progress=True, solver=args.solver,
+                                      cutoff_hz=args.cutoff_hz)
     from .runfile import write_run
 
     engine_file = Path(args.engine) if args.engine else crank.engine_path
@@ -896,7 +910,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--discard", type=int, default=None,
                    help="initial cycles discarded (reference; default: min(6, cycles − 2))")
     p.add_argument("--time-step", type=_float, default=None, metavar="S",
-                   help="largest time step (reference, default 5e-6) or switch-detection grid (fast, default 1e-5)")
+                   help="largest time step (reference, default 5e-6) or switch-detection grid (fast, default 1e-5; "
+                        "2.5e-6 finds every switch of a crack that chatters, at up to 3 times the CPU)")
+    p.add_argument("--cutoff-hz", type=_float, default=None, metavar="HZ",
+                   help="fast solver: highest closed-state mode kept (default 20000; the rest enter through "
+                        "static corrections). On a web whose crack chatters the worst torsion and axial "
+                        "lines are up to 2.7%% off the exact solution at 20 kHz and within 1%% at 160 kHz "
+                        "with --time-step 2.5e-6, 9-24 times slower (benchmarks/fast_self_convergence.py)"),
     p.add_argument("--out", required=True, metavar="RUN.h5", help="HDF5 file for signals and spectra")
     p.add_argument("--plot", metavar="FILE.png", help="plot the four spectra (log scale)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

@@ -54,7 +54,13 @@ class FastSettings:
     """Reduction, switch-detection grid and cycle control of the fast solver.
 
     cutoff_hz          closed-state modes kept (the rest enter through static corrections)
-    check_step_s       largest spacing of the switch-detection and sampling grid
+    check_step_s       largest spacing of the switch-detection and sampling grid: two crossings
+                       inside one step go unseen. On the webs that chatter the 10 µs default misses
+                       some (3,000 rpm, web 5 a/h 0.2: 246 switches a cycle against 270), which moves
+                       the worst axial line by up to 3.6% of the exact solution and R_c by ≤ 0.5%;
+                       2.5 µs finds them all (finer grids change no line beyond 1e-9) at about 3× the
+                       per-operating-point CPU of a chatter-free run (benchmarks/fast_self_convergence.py,
+                       bench_solvers.py)
     max_cycles         give up (``steady`` False) after this many engine cycles
     analysed_cycles    cycles analysed once steady (the response is then cycle-periodic)
     steady_tolerance   physics.md §7: RMS change between the last two cycles over the RMS

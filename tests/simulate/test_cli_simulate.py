@@ -69,6 +69,17 @@ def test_simulate_fast_solver_is_the_default(tmp_path, capsys):
         assert f["spectra/half_order"][-1] == 240
 
 
+def test_simulate_cutoff_widens_the_fast_solvers_basis(tmp_path, capsys):
+    # --cutoff-hz keeps more closed-state modes: more Ritz vectors, the same operating point.
+    sizes = []
+    for extra in ([], ["--cutoff-hz", "40000"]):
+        argv = ["simulate", "--crankshaft", PAPER, "--rpm", "1500", "--crack", "16:0.2",
+                "--out", str(tmp_path / f"r{len(sizes)}.h5"), "--json", *extra]
+        assert main(argv) == 0
+        sizes.append(json.loads(capsys.readouterr().out)["ritz_vectors"])
+    assert sizes[1] > sizes[0] > 0
+
+
 @pytest.mark.parametrize("args,words", [
     (["--rpm", "-1500"], "--rpm"),
     (["--rpm", "0"], "--rpm"),
@@ -79,6 +90,8 @@ def test_simulate_fast_solver_is_the_default(tmp_path, capsys):
     (["--rpm", "1500", "--crack", "16"], "ELEMENT:DEPTH"),
     (["--rpm", "1500", "--harmonics", "0"], "--harmonics"),
     (["--rpm", "nan"], "--rpm"),
+    (["--rpm", "1500", "--cutoff-hz", "-5"], "--cutoff-hz"),
+    (["--rpm", "1500", "--solver", "reference", "--cutoff-hz", "80000"], "--cutoff-hz"),
 ])
 def test_simulate_bad_input_is_one_line_exit_2(args, words, tmp_path, capsys):
     out = tmp_path / "x.h5"

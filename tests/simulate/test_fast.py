@@ -218,6 +218,55 @@ def test_chattering_web_settles(files):
     assert run.half_orders["torsion"][1:41].max() < 2 * ref_scale  # bounded: no energy pumping
 
 
+def _worst_line_error(run, truth, ch):
+    t = truth.half_orders[ch][1:]
+    big = t > 1e-3 * t.max()
+    return float(np.max(np.abs(run.half_orders[ch][1:][big] / t[big] - 1)))
+
+
+@pytest.fixture(scope="module")
+def chattering_case(files):
+    """Web 5, a/h 0.2, 3000 rpm, 40 harmonics: its crack chatters (≈ 270 switches a cycle)."""
+    point, crack = OperatingPoint(3000.0), Crack(5, 0.2)
+    return point, crack, run_fast(*files, point, crack)
+
+
+def test_switch_grid_converges_on_a_chattering_web(files, chattering_case):
+    # Two crossings of the hysteresis band inside one grid step go unseen. The default 10 µs grid
+    # misses some of this web's switches; from 2.5 µs down every one is found and no line moves
+    # beyond rounding.
+    point, crack, coarse = chattering_case
+    fine, finer = (run_fast(*files, point, crack, fast=FastSettings(check_step_s=step)) for step in (2.5e-6, 6.25e-7))
+
+    def analysed_switches(r):  # the last cycle's, the one the lines come from
+        return int(np.sum(r.switch_times_s >= (r.cycles_simulated - 1) * point.cycle_s))
+
+    assert analysed_switches(fine) == analysed_switches(finer) > analysed_switches(coarse)
+    for ch in fine.half_orders:
+        assert _worst_line_error(fine, finer, ch) < 1e-6, ch
+
+
+@pytest.mark.slow
+def test_fast_solver_against_the_exact_solution_on_a_chattering_web(files, chattering_case):
+    """Issue 5's 1% clause where the reference cannot judge it. With every mode of the 456-dof
+    model in the basis (a cutoff above the highest) and a fine grid nothing is reduced or missed:
+    the run is the exact propagation of the full model, the limit of the reference's step
+    refinement (benchmarks/fast_vs_reference.py --truth exact). The 20 kHz reduction chatters about
+    a third as often as the full model, yet every channel's R_c is within 1% of it at the default
+    grid and within 0.1% on a grid that finds every switch, whose torsion and axial lines are
+    within 1% of it too."""
+    point, crack, run = chattering_case
+    exact = run_fast(*files, point, crack, fast=FastSettings(cutoff_hz=1e9, check_step_s=1.25e-6))
+    fine = run_fast(*files, point, crack, fast=FastSettings(check_step_s=2.5e-6))
+    assert exact.reduced_size > 4 * run.reduced_size  # the whole model, not a reduction of it
+    assert exact.switch_times_s.size / exact.cycles_simulated > 2 * fine.switch_times_s.size / fine.cycles_simulated
+    for ch in ("torsion", "axial"):
+        assert _worst_line_error(fine, exact, ch) < 0.01, ch
+    for ch in run.crack_index:
+        assert run.crack_index[ch] == pytest.approx(exact.crack_index[ch], rel=1e-2), ch
+        assert fine.crack_index[ch] == pytest.approx(exact.crack_index[ch], rel=1e-3), ch
+
+
 def test_undamped_system_is_a_clear_solver_error():
     from simulate.errors import SolverError
 

@@ -1,0 +1,121 @@
+"""The fast solver's two approximations, measured against the exact solution of the same model:
+which one sets its error on the webs that chatter, and what removing it costs.
+
+The fast solver reduces the model (closed-state modes up to ``cutoff_hz``, the rest through static
+corrections) and locates switches on a grid (``check_step_s``: two crossings inside one grid step
+are missed). With every mode in the basis and a fine grid nothing is approximated: the run is the
+exact propagation of the full 456-dof model between switches located on the exact g(t) — the limit
+of the reference's step refinement (`fast_vs_reference.py --truth exact`). For each case this runs
+the settings below, and prints CPU seconds, switches a cycle, and against the exact run: the worst
+relative error of the torsion and axial lines above 1e-3 of their largest (issue 5's 1% clause),
+the largest median line error and the largest R_c error over the six channels.
+
+    default    20 kHz, 10 µs (FastSettings())
+    grid       20 kHz, 2.5 µs (from 2.5 µs down the 20 kHz model's lines stop moving)
+    40k        40 kHz, 2.5 µs
+    80k        80 kHz, 2.5 µs
+    160k       160 kHz, 2.5 µs
+    exact      every mode, 1.25 µs (the truth; its lines move < 3e-9 from a 2.5 to a 0.625 µs grid)
+
+The hysteresis ε (physics.md §5.4) is part of the model both solvers solve and stays at its default.
+
+    OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py [--only RPM,HARM,ELEMENT,DEPTH ...]
+        [--json OUT.json]     # default: issue 5's grid cases on webs 5 and 34 at 1500 rpm, ≈ 12 min
+"""
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from simulate.assembly import Crack
+from simulate.crankshaft import load_crankshaft
+from simulate.engine import load_engine
+from simulate.fast import FastSettings, run_fast
+from simulate.loads import OperatingPoint
+from simulate.spectra import CHANNELS
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+DEFAULT = FastSettings()
+VARIANTS = {
+    "default": DEFAULT,
+    "grid": replace(DEFAULT, check_step_s=2.5e-6),
+    "40k": replace(DEFAULT, cutoff_hz=40000.0),
+    "80k": replace(DEFAULT, cutoff_hz=80000.0),
+    "160k": replace(DEFAULT, cutoff_hz=160000.0),
+    "exact": replace(DEFAULT, cutoff_hz=1e9, check_step_s=1.25e-6),  # above every mode: the whole model
+}
+ONE_PERCENT = ("torsion", "axial")  # issue 5: "torsion and axial lines agree within 1%"
+
+
+def line_errors(run, truth, ch) -> tuple[float, float]:
+    """(worst, median) relative error of the lines above 1e-3 of the truth's largest (k ≥ 1)."""
+    t = truth.half_orders[ch][1:]
+    big = t > 1e-3 * t.max()
+    d = np.abs(run.half_orders[ch][1:][big] / t[big] - 1.0)
+    return float(d.max()), float(np.median(d))
+
+
+def rc_error(run, truth, ch) -> float:
+    rc = truth.crack_index[ch]
+    return float(abs(run.crack_index[ch] / rc - 1.0)) if rc > 0 else 0.0
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--only", action="append", metavar="RPM,HARM,ELEMENT,DEPTH",
+                        help="run only this case (repeatable), e.g. 1500,40,34,0.4 or 600,all,5,0.2")
+    parser.add_argument("--json", metavar="OUT.json")
+    args = parser.parse_args()
+    crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
+    engine = load_engine(DATA / "engines" / "paper_engine.toml")
+    if args.only:
+        cases = []
+        for text in args.only:
+            rpm, harm, element, depth = text.split(",")
+            cases.append((float(rpm), harm, int(element), float(depth)))
+    else:
+        cases = [(1500.0, harm, element, depth) for harm in ("40", "all") for element in (5, 34)
+                 for depth in (0.05, 0.2, 0.4)]
+    rows = []
+    for rpm, harm, element, depth in cases:
+        point = OperatingPoint(rpm, harmonics=None if harm == "all" else int(harm))
+        crack = Crack(element, depth)
+        runs, seconds = {}, {}
+        for name, fast in VARIANTS.items():
+            t = time.process_time()
+            runs[name] = run_fast(crank, engine, point, crack, fast=fast)
+            seconds[name] = time.process_time() - t
+        truth = runs["exact"]
+        print(f"{rpm:5.0f} rpm, {harm:>3} harmonics, element {element:2d} a/h {depth:.2f}", flush=True)
+        row = {"rpm": rpm, "harmonics": harm, "element": element, "depth": depth, "variants": {}}
+        for name, run in runs.items():
+            err = {ch: line_errors(run, truth, ch) for ch in CHANNELS}
+            entry = {"cpu_s": seconds[name], "switches_per_cycle": run.switch_times_s.size / run.cycles_simulated,
+                     "cycles": run.cycles_simulated, "basis": run.reduced_size,
+                     "worst_torsion": err["torsion"][0], "worst_axial": err["axial"][0],
+                     "median_max": max(e[1] for e in err.values()),
+                     "rc_max": max(rc_error(run, truth, ch) for ch in CHANNELS)}
+            row["variants"][name] = entry
+            flag = "" if name == "exact" else ("  within 1%" if max(entry["worst_torsion"], entry["worst_axial"]) < 0.01
+                                               else "  OVER 1%")
+            print(f"    {name:8s} {entry['cpu_s']:6.2f} s, basis {entry['basis']:3d}, "
+                  f"{entry['switches_per_cycle']:6.0f} switches/cycle: worst line torsion {entry['worst_torsion']:.1e} "
+                  f"axial {entry['worst_axial']:.1e}, median ≤ {entry['median_max']:.1e}, "
+                  f"R_c ≤ {entry['rc_max']:.1e}{flag}", flush=True)
+        rows.append(row)
+    for name in VARIANTS:
+        if name != "exact":
+            n = sum(max(r["variants"][name]["worst_torsion"], r["variants"][name]["worst_axial"]) < 0.01 for r in rows)
+            cpu = np.mean([r["variants"][name]["cpu_s"] for r in rows])
+            print(f"{name:8s}: torsion and axial within 1% of the exact solution in {n}/{len(rows)} cases, "
+                  f"mean {cpu:.2f} s")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
