@@ -10,7 +10,7 @@ the settings below, and prints CPU seconds, switches a cycle, and against the ex
 relative error of the torsion and axial lines above 1e-3 of their largest (issue 5's 1% clause),
 the largest median line error and the largest R_c error over the six channels.
 
-    default    20 kHz, 10 µs (FastSettings())
+    default    20 kHz, 10 µs (FastSettings(); with --config, the protocol's own settings)
     grid       20 kHz, 2.5 µs (from 2.5 µs down the 20 kHz model's lines stop moving)
     40k        40 kHz, 2.5 µs
     80k        80 kHz, 2.5 µs
@@ -21,6 +21,8 @@ The hysteresis ε (physics.md §5.4) is part of the model both solvers solve and
 
     OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py [--only RPM,HARM,ELEMENT,DEPTH ...]
         [--json OUT.json]     # default: issue 5's grid cases on webs 5 and 34 at 1500 rpm, ≈ 12 min
+    OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py --config data/configs/realistic_union_intact.toml
+        [--rows 0:16]         # a dataset protocol's samples, on its channels and band, ≈ 10 min
 """
 
 import argparse
@@ -40,22 +42,25 @@ from simulate.spectra import CHANNELS
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 DEFAULT = FastSettings()
-VARIANTS = {
-    "default": DEFAULT,
-    "grid": replace(DEFAULT, check_step_s=2.5e-6),
-    "40k": replace(DEFAULT, cutoff_hz=40000.0),
-    "80k": replace(DEFAULT, cutoff_hz=80000.0),
-    "160k": replace(DEFAULT, cutoff_hz=160000.0),
-    "exact": replace(DEFAULT, cutoff_hz=1e9, check_step_s=1.25e-6),  # above every mode: the whole model
-}
+
+
+def variants(base: FastSettings) -> dict:
+    """The settings compared, from a case's own (the solver's defaults, or a protocol's)."""
+    return {"default": base, "grid": replace(base, check_step_s=2.5e-6),
+            "40k": replace(base, cutoff_hz=40000.0, check_step_s=2.5e-6),
+            "80k": replace(base, cutoff_hz=80000.0, check_step_s=2.5e-6),
+            "160k": replace(base, cutoff_hz=160000.0, check_step_s=2.5e-6),
+            "exact": replace(base, cutoff_hz=1e9, check_step_s=1.25e-6)}  # above every mode: the whole model
+
+
 ONE_PERCENT = ("torsion", "axial")  # issue 5: "torsion and axial lines agree within 1%"
 
 
-def line_errors(run, truth, ch) -> tuple[float, float]:
-    """(worst, median) relative error of the lines above 1e-3 of the truth's largest (k ≥ 1)."""
-    t = truth.half_orders[ch][1:]
+def line_errors(run, truth, ch, band: int | None = None) -> tuple[float, float]:
+    """(worst, median) relative error of the lines k = 1..band above 1e-3 of the truth's largest."""
+    t = truth.half_orders[ch][1:][:band]
     big = t > 1e-3 * t.max()
-    d = np.abs(run.half_orders[ch][1:][big] / t[big] - 1.0)
+    d = np.abs(run.half_orders[ch][1:][:band][big] / t[big] - 1.0)
     return float(d.max()), float(np.median(d))
 
 
@@ -64,41 +69,73 @@ def rc_error(run, truth, ch) -> float:
     return float(abs(run.crack_index[ch] / rc - 1.0)) if rc > 0 else 0.0
 
 
+def grid_cases(only) -> list[dict]:
+    """Issue 5's grid cases on the paper crankshaft (its six channels, the whole band)."""
+    crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
+    engine = load_engine(DATA / "engines" / "paper_engine.toml")
+    if only:
+        picked = [(float(r), h, int(e), float(d)) for r, h, e, d in (text.split(",") for text in only)]
+    else:
+        picked = [(1500.0, harm, element, depth) for harm in ("40", "all") for element in (5, 34)
+                  for depth in (0.05, 0.2, 0.4)]
+    return [{"label": f"{rpm:5.0f} rpm, {harm:>3} harmonics, element {element:2d} a/h {depth:.2f}",
+             "key": {"rpm": rpm, "harmonics": harm, "element": element, "depth": depth},
+             "args": (crank, engine, OperatingPoint(rpm, harmonics=None if harm == "all" else int(harm)),
+                      Crack(element, depth), None),
+             "base": DEFAULT, "band": None, "channels": CHANNELS} for rpm, harm, element, depth in picked]
+
+
+def protocol_cases(config_path: str, rows: list[int]) -> list[dict]:
+    """Samples of a dataset protocol, as `crankcrack generate` simulates them (its own engine,
+    tolerances, ε and solver settings), scored on its channels and its band."""
+    from simulate.protocol import band_lines, draw_sample, load_config, sample_case
+
+    config = load_config(config_path)
+    cases = []
+    for row in rows:
+        draw = draw_sample(config, row)
+        case = sample_case(config, draw)
+        cases.append({"label": f"{Path(config_path).name} row {row}: " + (
+                          f"web {draw.element} a/h {draw.depth_ratio:.3f}" if draw.cracked else "healthy")
+                      + f", {draw.rpm:.0f} rpm",
+                      "key": {"config": config_path, "row": row},
+                      "args": (case.crankshaft, case.engine, case.point, case.crack, case.settings),
+                      "base": config.fast_settings, "channels": config.channels,
+                      "band": band_lines(config.half_orders, config.max_hz, draw.rpm, config.min_half_orders)})
+    return cases
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--only", action="append", metavar="RPM,HARM,ELEMENT,DEPTH",
                         help="run only this case (repeatable), e.g. 1500,40,34,0.4 or 600,all,5,0.2")
+    parser.add_argument("--config", metavar="PROTOCOL.toml",
+                        help="instead: samples of this dataset protocol, with its own settings as 'default'")
+    parser.add_argument("--rows", default="0:16", metavar="A:B", help="with --config: the sample rows (default 0:16)")
     parser.add_argument("--json", metavar="OUT.json")
     args = parser.parse_args()
-    crank = load_crankshaft(DATA / "crankshafts" / "paper_4cyl.toml")
-    engine = load_engine(DATA / "engines" / "paper_engine.toml")
-    if args.only:
-        cases = []
-        for text in args.only:
-            rpm, harm, element, depth = text.split(",")
-            cases.append((float(rpm), harm, int(element), float(depth)))
+    if args.config:
+        a, b = (int(x) for x in args.rows.split(":"))
+        cases = protocol_cases(args.config, list(range(a, b)))
     else:
-        cases = [(1500.0, harm, element, depth) for harm in ("40", "all") for element in (5, 34)
-                 for depth in (0.05, 0.2, 0.4)]
+        cases = grid_cases(args.only)
     rows = []
-    for rpm, harm, element, depth in cases:
-        point = OperatingPoint(rpm, harmonics=None if harm == "all" else int(harm))
-        crack = Crack(element, depth)
+    for case in cases:
         runs, seconds = {}, {}
-        for name, fast in VARIANTS.items():
+        for name, fast in variants(case["base"]).items():
             t = time.process_time()
-            runs[name] = run_fast(crank, engine, point, crack, fast=fast)
+            runs[name] = run_fast(*case["args"], fast=fast)
             seconds[name] = time.process_time() - t
         truth = runs["exact"]
-        print(f"{rpm:5.0f} rpm, {harm:>3} harmonics, element {element:2d} a/h {depth:.2f}", flush=True)
-        row = {"rpm": rpm, "harmonics": harm, "element": element, "depth": depth, "variants": {}}
+        print(case["label"], flush=True)
+        row = {**case["key"], "variants": {}}
         for name, run in runs.items():
-            err = {ch: line_errors(run, truth, ch) for ch in CHANNELS}
+            err = {ch: line_errors(run, truth, ch, case["band"]) for ch in case["channels"]}
             entry = {"cpu_s": seconds[name], "switches_per_cycle": run.switch_times_s.size / run.cycles_simulated,
                      "cycles": run.cycles_simulated, "basis": run.reduced_size,
                      "worst_torsion": err["torsion"][0], "worst_axial": err["axial"][0],
                      "median_max": max(e[1] for e in err.values()),
-                     "rc_max": max(rc_error(run, truth, ch) for ch in CHANNELS)}
+                     "rc_max": max(rc_error(run, truth, ch) for ch in case["channels"])}
             row["variants"][name] = entry
             flag = "" if name == "exact" else ("  within 1%" if max(entry["worst_torsion"], entry["worst_axial"]) < 0.01
                                                else "  OVER 1%")
@@ -107,12 +144,14 @@ def main():
                   f"axial {entry['worst_axial']:.1e}, median ≤ {entry['median_max']:.1e}, "
                   f"R_c ≤ {entry['rc_max']:.1e}{flag}", flush=True)
         rows.append(row)
-    for name in VARIANTS:
+    for name in variants(DEFAULT):
         if name != "exact":
             n = sum(max(r["variants"][name]["worst_torsion"], r["variants"][name]["worst_axial"]) < 0.01 for r in rows)
             cpu = np.mean([r["variants"][name]["cpu_s"] for r in rows])
-            print(f"{name:8s}: torsion and axial within 1% of the exact solution in {n}/{len(rows)} cases, "
-                  f"mean {cpu:.2f} s")
+            median = max(r["variants"][name]["median_max"] for r in rows)
+            rc = max(r["variants"][name]["rc_max"] for r in rows)
+            print(f"{name:8s}: torsion and axial within 1% of the exact solution in {n}/{len(rows)} cases; "
+                  f"largest median line error {median:.1e}, largest R_c error {rc:.1e}; mean {cpu:.2f} s")
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
 
