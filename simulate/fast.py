@@ -1082,4 +1082,4 @@ def run_fast(crankshaft, engine, point, crack=None, settings=None, fast: FastSet
         steady_state_error=errors, switch_times_s=resp.switch_times_s, rayleigh=run.rayleigh,
         output_nodes=run.output_nodes, solver="fast", cycles_simulated=resp.cycles,
         reduced_size=resp.reduced_size, closed_half_orders=closed_half, line_phasors=phasors,
-        closed_line_phasors=closed_phasors)
+        closed_line_phasors=closed_phasors, fast_settings=fast)

@@ -79,6 +79,8 @@ class SimulationResult:
     # Fast solver: the same complex lines with the crack held shut (the healthy twin's phasors);
     # line_phasors − closed_line_phasors is the crack's own signature at this engine and speed.
     closed_line_phasors: dict[str, np.ndarray] | None = None
+    # Fast solver: its reduction and grid (simulate.fast.FastSettings), kept in the run file.
+    fast_settings: object | None = None
 
     @property
     def steady(self) -> bool:
@@ -108,6 +110,8 @@ class SimulationResult:
             out["cycles_simulated"] = self.cycles_simulated
         if self.reduced_size is not None:
             out["reduced_size"] = self.reduced_size
+        if self.fast_settings is not None:
+            out.update({f"fast.{k}": v for k, v in asdict(self.fast_settings).items()})
         return {k: ("none" if v is None else v) for k, v in out.items()}
 
 

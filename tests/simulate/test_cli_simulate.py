@@ -78,6 +78,9 @@ def test_simulate_cutoff_widens_the_fast_solvers_basis(tmp_path, capsys):
         assert main(argv) == 0
         sizes.append(json.loads(capsys.readouterr().out)["ritz_vectors"])
     assert sizes[1] > sizes[0] > 0
+    with read_run(tmp_path / "r1.h5") as f:  # the run file says how it was reduced
+        assert f.attrs["fast.cutoff_hz"] == 40000.0 and f.attrs["fast.check_step_s"] == 1e-5
+        assert f.attrs["reduced_size"] == sizes[1]
 
 
 @pytest.mark.parametrize("args,words", [
