@@ -23,6 +23,8 @@ The hysteresis ε (physics.md §5.4) is part of the model both solvers solve and
         [--json OUT.json]     # default: issue 5's grid cases on webs 5 and 34 at 1500 rpm, ≈ 12 min
     OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py --config data/configs/realistic_union_intact.toml
         [--rows 0:16]         # a dataset protocol's samples, on its channels and band, ≈ 10 min
+    OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py --only 1500,40,34,0.4 --exact-grids-us 5,2.5,1.25,0.625
+                              # is the exact solution converged in its grid? ≈ 4 min
 """
 
 import argparse
@@ -105,6 +107,23 @@ def protocol_cases(config_path: str, rows: list[int]) -> list[dict]:
     return cases
 
 
+def exact_grid_study(cases: list[dict], grids: list[float]) -> None:
+    """The exact solution (every mode) on several switch grids, against the finest: switches a
+    cycle and the worst relative change of each channel's lines."""
+    for case in cases:
+        print(case["label"], flush=True)
+        runs = {}
+        for step in sorted(grids, reverse=True):
+            t = time.process_time()
+            runs[step] = run_fast(*case["args"], fast=replace(case["base"], cutoff_hz=1e9, check_step_s=step))
+            print(f"    full model, grid {step * 1e6:6.3f} µs: {time.process_time() - t:6.1f} s, "
+                  f"{runs[step].switch_times_s.size / runs[step].cycles_simulated:.0f} switches/cycle", flush=True)
+        finest = runs[min(grids)]
+        for step, run in runs.items():
+            print(f"    {step * 1e6:6.3f} µs against {min(grids) * 1e6:.3f} µs, worst line change: " + "  ".join(
+                f"{ch} {line_errors(run, finest, ch)[0]:.1e}" for ch in case["channels"]))
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--only", action="append", metavar="RPM,HARM,ELEMENT,DEPTH",
@@ -112,8 +131,14 @@ def main():
     parser.add_argument("--config", metavar="PROTOCOL.toml",
                         help="instead: samples of this dataset protocol, with its own settings as 'default'")
     parser.add_argument("--rows", default="0:16", metavar="A:B", help="with --config: the sample rows (default 0:16)")
+    parser.add_argument("--exact-grids-us", metavar="G1,G2,...",
+                        help="instead: is the exact solution itself converged? The full model on these switch "
+                             "grids (µs), each case's lines against the finest, e.g. 5,2.5,1.25,0.625")
     parser.add_argument("--json", metavar="OUT.json")
     args = parser.parse_args()
+    if args.exact_grids_us:
+        exact_grid_study(grid_cases(args.only), [float(g) * 1e-6 for g in args.exact_grids_us.split(",")])
+        return
     if args.config:
         a, b = (int(x) for x in args.rows.split(":"))
         cases = protocol_cases(args.config, list(range(a, b)))
