@@ -46,13 +46,22 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 DEFAULT = FastSettings()
 
 
+EXACT_CUTOFF_HZ = 1e9  # above every mode of the model: the basis is the whole model
+EXACT_GRID_S = 1.25e-6  # the full model's lines stop moving from 2.5 µs down (--exact-grids-us)
+
+
+def exact_settings(base: FastSettings = DEFAULT, grid_s: float = EXACT_GRID_S) -> FastSettings:
+    """Nothing reduced, every switch found: the exact solution of the model the reference solves."""
+    return replace(base, cutoff_hz=EXACT_CUTOFF_HZ, check_step_s=grid_s)
+
+
 def variants(base: FastSettings) -> dict:
     """The settings compared, from a case's own (the solver's defaults, or a protocol's)."""
     return {"default": base, "grid": replace(base, check_step_s=2.5e-6),
             "40k": replace(base, cutoff_hz=40000.0, check_step_s=2.5e-6),
             "80k": replace(base, cutoff_hz=80000.0, check_step_s=2.5e-6),
             "160k": replace(base, cutoff_hz=160000.0, check_step_s=2.5e-6),
-            "exact": replace(base, cutoff_hz=1e9, check_step_s=1.25e-6)}  # above every mode: the whole model
+            "exact": exact_settings(base)}
 
 
 ONE_PERCENT = ("torsion", "axial")  # issue 5: "torsion and axial lines agree within 1%"
@@ -115,7 +124,7 @@ def exact_grid_study(cases: list[dict], grids: list[float]) -> None:
         runs = {}
         for step in sorted(grids, reverse=True):
             t = time.process_time()
-            runs[step] = run_fast(*case["args"], fast=replace(case["base"], cutoff_hz=1e9, check_step_s=step))
+            runs[step] = run_fast(*case["args"], fast=exact_settings(case["base"], step))
             print(f"    full model, grid {step * 1e6:6.3f} µs: {time.process_time() - t:6.1f} s, "
                   f"{runs[step].switch_times_s.size / runs[step].cycles_simulated:.0f} switches/cycle", flush=True)
         finest = runs[min(grids)]

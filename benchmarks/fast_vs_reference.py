@@ -44,8 +44,6 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from simulate.assembly import Crack
 from simulate.crankshaft import load_crankshaft
 from simulate.engine import load_engine
@@ -54,23 +52,14 @@ from simulate.loads import OperatingPoint
 from simulate.simulation import SolverSettings, run_simulation
 from simulate.spectra import CHANNELS
 
+from fast_self_convergence import exact_settings, line_errors  # noqa: E402  (the sibling study script)
+
 DATA = Path(__file__).resolve().parents[1] / "data"
-# --truth exact: a cutoff above every mode of the model (the basis is then the whole model) and a
-# switch grid at which the full model's lines stop moving (< 3e-9 from 2.5 to 0.625 µs, web 34).
-EXACT = FastSettings(cutoff_hz=1e9, check_step_s=1.25e-6)
-
-
-def worst_line(run, truth, ch):
-    """Worst relative error over the lines above 1e-3 of the truth's largest (the 1% clause)."""
-    t = truth.half_orders[ch][1:]
-    big = t > 1e-3 * t.max()
-    return float(np.max(np.abs(run.half_orders[ch][1:][big] / t[big] - 1)))
 
 
 def errors(run, truth, ch):
-    t = truth.half_orders[ch][1:]
-    big = t > 1e-3 * t.max()
-    median = float(np.median(np.abs(run.half_orders[ch][1:][big] / t[big] - 1)))
+    """(median relative error of the lines above 1e-3 of the truth's largest, relative R_c error)."""
+    median = line_errors(run, truth, ch)[1]
     rc_t = truth.crack_index[ch]
     rc = float(abs(run.crack_index[ch] / rc_t - 1)) if rc_t > 0 else 0.0
     return median, rc
@@ -125,7 +114,7 @@ def main():
         t_ref = time.process_time() - t
         t = time.process_time()
         if args.truth == "exact":
-            truth = run_fast(crank, engine, point, crack, fast=EXACT)
+            truth = run_fast(crank, engine, point, crack, fast=exact_settings())
         else:
             truth = run_simulation(crank, engine, point, crack, SolverSettings(max_time_step_s=args.truth_step_us * 1e-6))
         t_truth = time.process_time() - t
@@ -142,7 +131,7 @@ def main():
         for ch in CHANNELS:
             (m_ref, rc_ref), (m_fast, rc_fast) = errors(ref, truth, ch), errors(fast, truth, ch)
             ok = m_fast <= m_ref and (rc_fast <= rc_ref or element is None)
-            w_ref, w_fast = worst_line(ref, truth, ch), worst_line(fast, truth, ch)
+            w_ref, w_fast = line_errors(ref, truth, ch)[0], line_errors(fast, truth, ch)[0]
             if ch in ("torsion", "axial"):
                 ok = ok and w_fast < 0.01
             ok_case &= ok
