@@ -71,10 +71,11 @@ def main():
     # dataset whose every sample is its own engine; "shared": the case run on its crankshaft and
     # crack's prepared set-up (FastModelCache), as in a batch on one engine — the set-up's own
     # cost is printed beside it, once per crankshaft and crack.
-    # "2.5 µs grid": alone again on the switch grid that finds every switch of a chattering web
-    # (benchmarks/fast_self_convergence.py): what that costs.
+    # "no probe": alone again with the switch-pair probe off (FastSettings.pair_band_relative = 0,
+    # the solver before 2026-12-24, which misses switch pairs on a chattering web): what the probe
+    # costs. (Finding those switches with a 2.5 µs grid instead cost 52x -> 42x in this table.)
     print("case                                   reference s   fast s alone  ratio   fast s shared  ratio  "
-          "set-up s   cycles  alone, 2.5 µs grid  ratio")
+          "set-up s   cycles  alone, no probe  ratio")
     alone, shared, fine, setups, caches, floor_cases = [], [], [], {}, {}, []
     for rpm, harm, crack in ((600.0, 40, Crack(16, 0.2)), (1500.0, 40, Crack(16, 0.2)),
                              (3000.0, 40, Crack(16, 0.2)), (1500.0, None, Crack(16, 0.2)),
@@ -82,7 +83,7 @@ def main():
         point = OperatingPoint(rpm, harmonics=harm)
         _, t_ref = cpu(run_simulation, crank, engine, point, crack, SolverSettings())
         fast, t_alone = cpu(run_fast, crank, engine, point, crack)
-        _, t_fine = cpu(run_fast, crank, engine, point, crack, fast=FastSettings(check_step_s=2.5e-6))
+        _, t_fine = cpu(run_fast, crank, engine, point, crack, fast=FastSettings(pair_band_relative=0.0))
         fine.append(t_ref / t_fine)
         if crack not in caches:  # the set-up, once per crankshaft and crack
             caches[crack] = FastModelCache()
@@ -96,10 +97,10 @@ def main():
         label = f"{rpm:5.0f} rpm {'all' if harm is None else harm:>3} harm " + (
             f"crack {crack.element}:{crack.depth_ratio:g}" if crack else "no crack")
         print(f"{label:38s} {t_ref:10.2f} {t_alone:12.3f} {t_ref / t_alone:6.0f}x {t_shared:13.4f} "
-              f"{t_ref / t_shared:6.0f}x {setups[crack]:8.3f} {fast.cycles_simulated:8d} {t_fine:18.3f} "
+              f"{t_ref / t_shared:6.0f}x {setups[crack]:8.3f} {fast.cycles_simulated:8d} {t_fine:15.3f} "
               f"{t_ref / t_fine:6.0f}x")
     print(f"geometric-mean speed-up: alone {geomean(alone):.0f}x, set-up shared {geomean(shared):.0f}x, "
-          f"alone on the 2.5 µs grid {geomean(fine):.0f}x")
+          f"alone without the pair probe {geomean(fine):.0f}x")
 
     # A speed sweep on one crankshaft and crack (a run-up's operating points), every set-up paid:
     # the same nine simulations by both solvers, totals and their ratio per simulation.

@@ -10,12 +10,16 @@ the settings below, and prints CPU seconds, switches a cycle, and against the ex
 relative error of the torsion and axial lines above 1e-3 of their largest (issue 5's 1% clause),
 the largest median line error and the largest R_c error over the six channels.
 
-    default    20 kHz, 10 µs (FastSettings(); with --config, the protocol's own settings)
+    default    20 kHz, 10 µs with the switch-pair probe (FastSettings(); with --config, the
+               protocol's own settings, whose probe is off unless the config asks)
+    no probe   20 kHz, 10 µs, pair probe off (the solver before 2026-12-24: misses switch pairs);
+               with --config, "probe" instead: the protocol's settings with the probe on
     grid       20 kHz, 2.5 µs (from 2.5 µs down the 20 kHz model's lines stop moving)
     40k        40 kHz, 2.5 µs
     80k        80 kHz, 2.5 µs
     160k       160 kHz, 2.5 µs
-    exact      every mode, 1.25 µs (the truth; its lines move < 3e-9 from a 2.5 to a 0.625 µs grid)
+    exact      every mode, 1.25 µs with the pair probe (the truth; it equals the full model on a
+               0.3125 µs grid without the probe to 1.4e-10: --exact-grids-us)
 
 The hysteresis ε (physics.md §5.4) is part of the model both solvers solve and stays at its default.
 
@@ -23,7 +27,7 @@ The hysteresis ε (physics.md §5.4) is part of the model both solvers solve and
         [--json OUT.json]     # default: issue 5's grid cases on webs 5 and 34 at 1500 rpm, ≈ 12 min
     OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py --config data/configs/realistic_union_intact.toml
         [--rows 0:16]         # a dataset protocol's samples, on its channels and band, ≈ 10 min
-    OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py --only 1500,40,34,0.4 --exact-grids-us 5,2.5,1.25,0.625
+    OMP_NUM_THREADS=1 python benchmarks/fast_self_convergence.py --only 3000,40,5,0.2 --exact-grids-us 2.5,1.25,0.625,0.3125
                               # is the exact solution converged in its grid? ≈ 4 min
 """
 
@@ -47,17 +51,23 @@ DEFAULT = FastSettings()
 
 
 EXACT_CUTOFF_HZ = 1e9  # above every mode of the model: the basis is the whole model
-EXACT_GRID_S = 1.25e-6  # the full model's lines stop moving from 2.5 µs down (--exact-grids-us)
+EXACT_GRID_S = 1.25e-6  # with the pair probe, the full model on a 0.3125 µs grid without it (--exact-grids-us)
 
 
 def exact_settings(base: FastSettings = DEFAULT, grid_s: float = EXACT_GRID_S) -> FastSettings:
-    """Nothing reduced, every switch found: the exact solution of the model the reference solves."""
+    """Nothing reduced, every switch found: the exact solution of the model the reference solves.
+    Its grid keeps the switch-pair probe (``base``'s): the full model's MHz modes make pairs that
+    even a 0.625 µs grid misses (web 5 a/h 0.2 at 3,000 rpm: 874.9 switches a cycle at 1.25 and
+    0.625 µs, 876.3 at 0.3125 µs), and the 1.25 µs grid with the probe equals the 0.3125 µs grid
+    without it to 1.4e-10 (--exact-grids-us prints both)."""
     return replace(base, cutoff_hz=EXACT_CUTOFF_HZ, check_step_s=grid_s)
 
 
 def variants(base: FastSettings) -> dict:
     """The settings compared, from a case's own (the solver's defaults, or a protocol's)."""
-    return {"default": base, "grid": replace(base, check_step_s=2.5e-6),
+    other = ({"no probe": replace(base, pair_band_relative=0.0)} if base.pair_band_relative > 0 else
+             {"probe": replace(base, pair_band_relative=FastSettings.pair_band_relative)})
+    return {"default": base, **other, "grid": replace(base, check_step_s=2.5e-6),
             "40k": replace(base, cutoff_hz=40000.0, check_step_s=2.5e-6),
             "80k": replace(base, cutoff_hz=80000.0, check_step_s=2.5e-6),
             "160k": replace(base, cutoff_hz=160000.0, check_step_s=2.5e-6),
@@ -117,19 +127,24 @@ def protocol_cases(config_path: str, rows: list[int]) -> list[dict]:
 
 
 def exact_grid_study(cases: list[dict], grids: list[float]) -> None:
-    """The exact solution (every mode) on several switch grids, against the finest: switches a
-    cycle and the worst relative change of each channel's lines."""
+    """The exact solution (every mode) on several switch grids without the pair probe, and the
+    truth (EXACT_GRID_S with it), against the finest grid: switches a cycle and the worst relative
+    change of each channel's lines."""
     for case in cases:
         print(case["label"], flush=True)
         runs = {}
-        for step in sorted(grids, reverse=True):
+        settings = {f"grid {step * 1e6:6.3f} µs, no probe":
+                    replace(exact_settings(case["base"], step), pair_band_relative=0.0)
+                    for step in sorted(grids, reverse=True)}
+        settings[f"the truth: grid {EXACT_GRID_S * 1e6:.3f} µs, probe"] = exact_settings(case["base"])
+        for name, fast in settings.items():
             t = time.process_time()
-            runs[step] = run_fast(*case["args"], fast=exact_settings(case["base"], step))
-            print(f"    full model, grid {step * 1e6:6.3f} µs: {time.process_time() - t:6.1f} s, "
-                  f"{runs[step].switch_times_s.size / runs[step].cycles_simulated:.0f} switches/cycle", flush=True)
-        finest = runs[min(grids)]
-        for step, run in runs.items():
-            print(f"    {step * 1e6:6.3f} µs against {min(grids) * 1e6:.3f} µs, worst line change: " + "  ".join(
+            runs[name] = run_fast(*case["args"], fast=fast)
+            print(f"    full model, {name}: {time.process_time() - t:6.1f} s, "
+                  f"{runs[name].switch_times_s.size / runs[name].cycles_simulated:.1f} switches/cycle", flush=True)
+        finest = runs[list(settings)[len(grids) - 1]]
+        for name, run in runs.items():
+            print(f"    {name} against the finest grid, worst line change: " + "  ".join(
                 f"{ch} {line_errors(run, finest, ch)[0]:.1e}" for ch in case["channels"]))
 
 
@@ -173,18 +188,18 @@ def main():
             row["variants"][name] = entry
             flag = "" if name == "exact" else ("  within 1%" if max(entry["worst_torsion"], entry["worst_axial"]) < 0.01
                                                else "  OVER 1%")
-            print(f"    {name:8s} {entry['cpu_s']:6.2f} s, basis {entry['basis']:3d}, "
+            print(f"    {name:9s} {entry['cpu_s']:6.2f} s, basis {entry['basis']:3d}, "
                   f"{entry['switches_per_cycle']:6.0f} switches/cycle: worst line torsion {entry['worst_torsion']:.1e} "
                   f"axial {entry['worst_axial']:.1e}, median ≤ {entry['median_max']:.1e}, "
                   f"R_c ≤ {entry['rc_max']:.1e}{flag}", flush=True)
         rows.append(row)
-    for name in variants(DEFAULT):
+    for name in (rows[0]["variants"] if rows else ()):
         if name != "exact":
             n = sum(max(r["variants"][name]["worst_torsion"], r["variants"][name]["worst_axial"]) < 0.01 for r in rows)
             cpu = np.mean([r["variants"][name]["cpu_s"] for r in rows])
             median = max(r["variants"][name]["median_max"] for r in rows)
             rc = max(r["variants"][name]["rc_max"] for r in rows)
-            print(f"{name:8s}: torsion and axial within 1% of the exact solution in {n}/{len(rows)} cases; "
+            print(f"{name:9s}: torsion and axial within 1% of the exact solution in {n}/{len(rows)} cases; "
                   f"largest median line error {median:.1e}, largest R_c error {rc:.1e}; mean {cpu:.2f} s")
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))

@@ -9,7 +9,7 @@ one is within the reference's own error. The whole grid takes hours on 2 cores (
 half step is the cost); ``--quick`` runs the 1500 rpm, 40-harmonic slice.
 
     OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py [--quick] [--json OUT.json]
-        [--truth reference|exact] [--truth-step-us 2.5] [--fast-step-us 10] [--rpm RPM ...]
+        [--truth reference|exact] [--truth-step-us 2.5] [--fast-step-us 10] [--pair-band 0.05] [--rpm RPM ...]
         [--only RPM,HARM,ELEMENT,DEPTH ...]
 
 The whole grid against the reference at an eighth of its step, as two processes (≈ 45 min on 2 cores):
@@ -24,11 +24,12 @@ Where the fast solver's error is as small as the truth's own (linear channels, s
 
 ``--truth exact`` replaces the reference's refinement by the exact solution of the same model: the
 fast solver's algorithm with nothing reduced — every mode of the 456-dof model in the basis (so
-no static correction is left to make) and a 1.25 µs switch-detection grid — i.e. exact
-propagation of the full model between switches located on the exact g(t). It is the limit the
-reference's step refinement tends to, reached without the refinement: on the chattering webs,
-where the reference converges at an observed order of 0.16–0.73, the full-basis run's lines change
-by < 3e-9 from a 2.5 to a 0.625 µs grid (docs/fast_solver.md). It still shares the crack model,
+no static correction is left to make) and a 1.25 µs switch-detection grid with the switch-pair
+probe — i.e. exact propagation of the full model between switches located on the exact g(t). It
+is the limit the reference's step refinement tends to, reached without the refinement: on the
+chattering webs, where the reference converges at an observed order of 0.16–0.73, it equals the
+full model on a 0.3125 µs grid without the probe to 1.4e-10 (docs/fast_solver.md;
+fast_self_convergence.py --exact-grids-us). It still shares the crack model,
 the damping and ε with both solvers; it is a truth for the solvers, not for the physics.
 
     OMP_NUM_THREADS=1 python benchmarks/fast_vs_reference.py --truth exact --rpm 600 --json exact600.json &
@@ -36,12 +37,14 @@ the damping and ε with both solvers; it is a truth for the solvers, not for the
     python benchmarks/grid_summary.py exact600.json exacthi.json
 
 ``--fast-step-us 2.5`` scores the fast solver on the switch grid that finds every switch of a
-chattering web instead of its 10 µs default.
+chattering web instead of its 10 µs default; ``--pair-band 0`` turns its switch-pair probe off
+(the solver before 2026-12-24, which missed switch pairs inside its 10 µs steps).
 """
 
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from simulate.assembly import Crack
@@ -75,6 +78,9 @@ def main():
     parser.add_argument("--fast-step-us", type=float, default=None,
                         help="the fast solver's switch grid (default: FastSettings', 10 µs; 2.5 finds every "
                              "switch of a chattering web)")
+    parser.add_argument("--pair-band", type=float, default=None, metavar="R",
+                        help="the fast solver's switch-pair probe (FastSettings.pair_band_relative; default "
+                             "0.05; 0: off, the solver before 2026-12-24)")
     parser.add_argument("--truth-step-us", type=float, default=2.5,
                         help="the reference truth's time step (default 2.5 µs, half the reference's default)")
     parser.add_argument("--rpm", type=float, nargs="+", metavar="RPM",
@@ -102,6 +108,8 @@ def main():
             rpm, harm, element, depth = text.split(",")
             cases.append((float(rpm), None if harm == "all" else int(harm), int(element) or None, float(depth)))
     fast_settings = FastSettings() if args.fast_step_us is None else FastSettings(check_step_s=args.fast_step_us * 1e-6)
+    if args.pair_band is not None:
+        fast_settings = replace(fast_settings, pair_band_relative=args.pair_band)
     rows, passed = [], 0
     for rpm, harm, element, depth in cases:
         point = OperatingPoint(rpm, harmonics=harm)
@@ -127,7 +135,8 @@ def main():
               f"truth {truth.switch_times_s.size / truth_cycles:.0f}", flush=True)
         ok_case = True
         row = {"rpm": rpm, "harmonics": harm, "element": element, "depth": depth, "truth": args.truth,
-               "fast_step_s": fast_settings.check_step_s, "channels": {}}
+               "fast_step_s": fast_settings.check_step_s, "pair_band": fast_settings.pair_band_relative,
+               "channels": {}}
         for ch in CHANNELS:
             (m_ref, rc_ref), (m_fast, rc_fast) = errors(ref, truth, ch), errors(fast, truth, ch)
             ok = m_fast <= m_ref and (rc_fast <= rc_ref or element is None)

@@ -309,12 +309,13 @@ def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int 
                  cycles: int = 16, engine: str | Path | None = None, time_step_s: float | None = None,
                  discard: int | None = None, peak_pressure_mpa: float | None = None,
                  band_half_orders: int = 240, progress: bool = False, solver: str = "fast",
-                 cutoff_hz: float | None = None):
+                 cutoff_hz: float | None = None, pair_band: float | None = None):
     """One breathing-crack simulation from files; returns (result, crankshaft, engine).
 
     ``solver="fast"`` (simulate.fast: exact propagation in a reduced basis, runs until steady;
     ``time_step_s`` is its switch-detection grid, default 10 µs, ``cutoff_hz`` the highest
-    closed-state mode kept, default 20 kHz) or ``"reference"`` (HHT-α on the full model,
+    closed-state mode kept, default 20 kHz, ``pair_band`` its switch-pair probe, default 0.05 of
+    max|g|, 0 off) or ``"reference"`` (HHT-α on the full model,
     ``cycles`` cycles at ``time_step_s``, default 5 µs).
     """
     from .crankshaft import load_crankshaft
@@ -337,6 +338,10 @@ def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int 
         raise InputError("--cutoff-hz: only the fast solver reduces the model (--solver fast)")
     if cutoff_hz is not None and not (np.isfinite(cutoff_hz) and cutoff_hz > 0):
         raise InputError(f"--cutoff-hz {cutoff_hz:g}: must be > 0 Hz")
+    if pair_band is not None and solver != "fast":
+        raise InputError("--pair-band: only the fast solver locates switches on a grid (--solver fast)")
+    if pair_band is not None and not (np.isfinite(pair_band) and 0.0 <= pair_band <= 1.0):
+        raise InputError(f"--pair-band {pair_band:g}: must lie in [0, 1] (a fraction of max|g|; 0: off)")
     if discard is None:
         discard = min(6, cycles - 2)
     settings = SolverSettings(max_time_step_s=time_step_s or 5e-6, cycles=cycles, discard_cycles=discard)
@@ -352,6 +357,8 @@ def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int 
             fast = replace(fast, check_step_s=time_step_s)
         if cutoff_hz is not None:
             fast = replace(fast, cutoff_hz=cutoff_hz)
+        if pair_band is not None:
+            fast = replace(fast, pair_band_relative=pair_band)
         return run_fast(crank, eng, point, crack, settings, fast), crank, eng
     bar = callback = None
     if progress:
@@ -426,7 +433,7 @@ def _cmd_simulate(args) -> int:
     result, crank, eng = run_simulate(args.crankshaft, args.rpm, crack, harmonics, args.cycles,
                                       args.engine, args.time_step, args.discard,
                                       args.peak_pressure, progress=True, solver=args.solver,
-                                      cutoff_hz=args.cutoff_hz)
+                                      cutoff_hz=args.cutoff_hz, pair_band=args.pair_band)
     from .runfile import write_run
 
     engine_file = Path(args.engine) if args.engine else crank.engine_path
@@ -910,13 +917,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--discard", type=int, default=None,
                    help="initial cycles discarded (reference; default: min(6, cycles − 2))")
     p.add_argument("--time-step", type=_float, default=None, metavar="S",
-                   help="largest time step (reference, default 5e-6) or switch-detection grid (fast, default 1e-5; "
-                        "2.5e-6 finds every switch of a crack that chatters, at up to 3 times the CPU)")
+                   help="largest time step (reference, default 5e-6) or switch-detection grid (fast, default 1e-5, "
+                        "on which --pair-band finds every switch of a crack that chatters)")
     p.add_argument("--cutoff-hz", type=_float, default=None, metavar="HZ",
                    help="fast solver: highest closed-state mode kept (default 20000; the rest enter through "
                         "static corrections). On a web whose crack chatters the worst torsion and axial "
                         "lines are up to 2.7%% off the exact solution at 20 kHz and within 1%% at 160 kHz "
                         "with --time-step 2.5e-6, 9-24 times slower (benchmarks/fast_self_convergence.py)"),
+    p.add_argument("--pair-band", type=_float, default=None, metavar="R",
+                   help="fast solver: a grid step whose ends both lie within R × max|g| of the hysteresis band "
+                        "is probed for two switches inside it (default 0.05; 0: off, which misses some "
+                        "switches of a crack that chatters, as the solver did before 2026-12-24)")
     p.add_argument("--out", required=True, metavar="RUN.h5", help="HDF5 file for signals and spectra")
     p.add_argument("--plot", metavar="FILE.png", help="plot the four spectra (log scale)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

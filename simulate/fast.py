@@ -55,12 +55,17 @@ class FastSettings:
 
     cutoff_hz          closed-state modes kept (the rest enter through static corrections)
     check_step_s       largest spacing of the switch-detection and sampling grid: two crossings
-                       inside one step go unseen. On the webs that chatter the 10 µs default misses
-                       some (3,000 rpm, web 5 a/h 0.2: 246 switches a cycle against 270), which moves
-                       the worst axial line by up to 3.6% of the exact solution and R_c by ≤ 0.5%;
-                       2.5 µs finds them all (finer grids change no line beyond 1e-9) at about 3× the
-                       per-operating-point CPU of a chatter-free run (benchmarks/fast_self_convergence.py,
-                       bench_solvers.py)
+                       inside one step leave no sign change on it. On the webs that chatter the 10 µs
+                       grid alone misses some (3,000 rpm, web 5 a/h 0.2: 246 switches a cycle against
+                       270), which moves the worst axial line by up to 3.6% of the exact solution and
+                       R_c by ≤ 0.5%; the pair probe below finds them (as a 2.5 µs grid does)
+    pair_band_relative  a step whose ends both lie within this fraction of max|g| of the band edge,
+                       and whose chord lies within dt²/8 · a bound on |g̈| of it, is probed for two
+                       switches inside it (the quintic on g, ġ, g̈ at the ends, confirmed on g): on
+                       the 10 µs grid the same switches and lines (to 1e-9) as a 0.625 µs grid, for a
+                       few percent of CPU (benchmarks/fast_vs_reference.py, bench_solvers.py; 0.005
+                       already suffices on web 5 at 3,000 rpm). 0: off, the solver before 2026-12-24
+                       and every dataset protocol that does not ask for it (solver.pair_band_relative)
     max_cycles         give up (``steady`` False) after this many engine cycles
     analysed_cycles    cycles analysed once steady (the response is then cycle-periodic)
     steady_tolerance   physics.md §7: RMS change between the last two cycles over the RMS
@@ -73,6 +78,7 @@ class FastSettings:
     analysed_cycles: int = 2
     steady_tolerance: float = 1e-6
     hysteresis_relative: float = 1e-6
+    pair_band_relative: float = 0.05
 
     def __post_init__(self):
         from .errors import InputError
@@ -81,6 +87,8 @@ class FastSettings:
             value = getattr(self, name)
             if not (value > 0 and math.isfinite(value)):
                 raise InputError(f"fast solver {name} = {value}: must be a finite number > 0")
+        if not (0.0 <= self.pair_band_relative <= 1.0):
+            raise InputError(f"fast solver pair_band_relative = {self.pair_band_relative}: must lie in [0, 1]")
         if self.analysed_cycles < 1 or self.max_cycles < self.analysed_cycles + 1:
             raise InputError(f"fast solver analysed_cycles = {self.analysed_cycles}, max_cycles = "
                              f"{self.max_cycles}: need 1 ≤ analysed_cycles < max_cycles")
@@ -583,6 +591,50 @@ def _locate(h, h_end, lam, g_row, g_hat, omega_half, t0, dt, target, g0, g1, h_t
     return tau
 
 
+PAIR_SAMPLES = 16  # where the pair probe looks for the quintic's extremum inside a step
+
+
+@njit(cache=True)
+def _jet_modal(h, lam, g_row):
+    """The modal part of ġ and g̈ for the departure h (the particular part comes from a grid)."""
+    d = complex(0.0, 0.0)
+    dd = complex(0.0, 0.0)
+    for j in range(h.size):
+        e = g_row[j] * h[j] * lam[j]
+        d += e
+        dd += lam[j] * e
+    return d.real, dd.real
+
+
+@njit(cache=True)
+def _pair_probe(h, lam, g_row, g_hat, omega_half, t0, dt, target, g0, d0, c0, g1, d1, c1, rising, h_tau):
+    """(τ, g(τ)) with τ ∈ (0, dt) where g is past ``target`` although both ends of the step are
+    not (g0, g1); τ = 0 where no such point shows.
+
+    Two switches inside one step leave no sign change on the grid: g crosses the band and comes
+    back. The quintic matching g, ġ, g̈ at both ends (as _locate's start) shows such an
+    excursion; its extreme sample is then checked on g itself, so a false alarm costs one
+    evaluation and changes nothing. ``rising``: the closed state, which leaves when g rises past
+    target (the open one leaves when it falls past it). d, c: ġ and g̈ at the ends; h_tau
+    receives the departure at τ."""
+    sign = 1.0 if rising else -1.0  # work on sign·(g − target): an excursion is a positive value
+    p0 = sign * (g0 - target)
+    p1 = sign * (g1 - target)
+    best, x_best = 0.0, -1.0
+    for i in range(1, PAIR_SAMPLES):
+        x = i / PAIR_SAMPLES
+        v = _hermite5(p0, sign * d0 * dt, sign * c0 * dt * dt, p1, sign * d1 * dt, sign * c1 * dt * dt, x)
+        if v > best:
+            best, x_best = v, x
+    if x_best < 0.0:
+        return 0.0, g1
+    tau = x_best * dt
+    g, _, _ = _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau)
+    if sign * (g - target) > 0.0:
+        return tau, g
+    return 0.0, g1
+
+
 EVENT_BLOCK = 256  # boundary terms held per state before one matrix product adds them to the lines
 
 
@@ -646,13 +698,18 @@ def _open_set_terms(s_open, ta, tb, omega_half, n_h):
 @njit(cache=True)
 def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_hat, transfer,
                   jump, out_rows, out_grid, out_hat, omega_half, eps, switching, record_every,
-                  out_buf, want_lines, bounds, s_open, switch_times, max_switches):
+                  out_buf, want_lines, bounds, s_open, switch_times, max_switches, pair_band, dg_grid,
+                  ddg_grid, curv_modal, curv_particular):
     """One engine cycle of k_steps grid steps from t_start (a cycle boundary).
 
     ``h`` (departure from state ``state``'s periodic solution, eigencoordinates) is updated in
     place. Every ``record_every``-th grid point's outputs go to out_buf[:, k // record_every]
     (record_every = 0: none); with ``want_lines`` the interval boundary terms (per state, ``bounds``
     (2, m, 2K)) and the open set's ∫ e^{imΩ₁t} dt (``s_open``) accumulate for _finish_lines.
+    With ``pair_band`` > 0, a step whose ends both lie within pair_band of the band edge is also
+    probed for two switches inside it (_pair_probe; dg_grid, ddg_grid: the particular solution's ġ
+    and g̈ on the grid; curv_modal, curv_particular: the bound on |g̈| that spares most such steps
+    the probe); 0: only sign changes on the grid are seen.
     Returns (state, switches, which are written to switch_times).
     """
     n = h.size
@@ -670,6 +727,7 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
         _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, h, t_start, omega_half, -1.0)
     n_sw = 0
     h0 = np.empty(n, np.complex128)
+    probe = np.empty(n, np.complex128)  # the departure where _pair_probe found g past the band
     g_now = 0.0  # g at the current grid point
     for j in range(n):
         g_now += (g_row[state, j] * h[j]).real
@@ -693,9 +751,24 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
             h[j] = x
             g_end += g_s[j].real * x.real - g_s[j].imag * x.imag
         g_end += g_grid[state, kn]
-        if not switching or (state == 0 and g_end <= eps) or (state == 1 and g_end >= -eps):
-            g_now = g_end
-            continue
+        crossed = switching and ((state == 0 and g_end > eps) or (state == 1 and g_end < -eps))
+        if not crossed:
+            edge = eps if state == 0 else -eps
+            if not (switching and pair_band > 0.0 and abs(g_now - edge) < pair_band
+                    and abs(g_end - edge) < pair_band):
+                g_now = g_end
+                continue
+            # No crossing is possible where the band lies farther from the chord than |g̈| can bend
+            # g in one step (dt²/8 · max|g̈|; every mode decays, so |g̈| ≤ Σ|g_j λ_j²| |h_j| + the
+            # particular part's bound, |Re| + |Im| ≥ |·|): most near-band steps stop here.
+            gap = edge - max(g_now, g_end) if state == 0 else min(g_now, g_end) - edge
+            bound = curv_particular[state]
+            w_s = curv_modal[state]
+            for j in range(n):
+                bound += w_s[j] * (abs(h0[j].real) + abs(h0[j].imag))
+            if gap > 0.125 * bound * dt * dt:
+                g_now = g_end
+                continue
         t0 = t_start + k * dt
         tau0 = 0.0  # time already covered in this step
         g_start = g_now
@@ -704,15 +777,30 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
                 # Leaving the step with g on the wrong side would pump energy into the system
                 # (switching out of phase with g): stop instead (Zeno-like chatter).
                 return state, -1
-            if state == 0 and g_end > eps:
-                target = eps
-            elif state == 1 and g_end < -eps:
-                target = -eps
+            rest = dt - tau0
+            target = eps if state == 0 else -eps
+            h_far = h  # the bracket's far end: the step's end, or a point of a pair found inside
+            g_far = g_end
+            if (state == 0 and g_end > eps) or (state == 1 and g_end < -eps):
+                pass
+            elif pair_band > 0.0 and abs(g_start - target) < pair_band and abs(g_end - target) < pair_band:
+                if tau0 == 0.0:  # from the grid point: the particular part's derivatives from their grids
+                    d0, c0 = _jet_modal(h0, lam[state], g_row[state])
+                    d0 += dg_grid[state, k]
+                    c0 += ddg_grid[state, k]
+                else:  # from a switch inside the step
+                    d0, c0 = _g_jet(h0, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0)
+                d1, c1 = _jet_modal(h, lam[state], g_row[state])
+                tau_in, g_in = _pair_probe(h0, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0,
+                                           rest, target, g_start, d0, c0, g_end, d1 + dg_grid[state, kn],
+                                           c1 + ddg_grid[state, kn], state == 0, probe)
+                if tau_in <= 0.0:
+                    break
+                h_far, g_far, rest = probe, g_in, tau_in
             else:
                 break
-            rest = dt - tau0
-            tau = _locate(h0, h, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0, rest,
-                          target, g_start, g_end, work)  # work: the departure at the switch
+            tau = _locate(h0, h_far, lam[state], g_row[state], g_hat[state], omega_half, t0 + tau0, rest,
+                          target, g_start, g_far, work)  # work: the departure at the switch
             ts = t0 + tau0 + tau
             if want_lines:  # the interval in the old state ends here
                 _boundary_term(bounds, ev_h, ev_sign, ev_t, counts, state, work, ts, omega_half, 1.0)
@@ -915,11 +1003,21 @@ def steady_response(setup: FastSetup, load, hysteresis_relative: float, cycle_s:
 
         raise InputError(f"band of {band} half-orders exceeds the Nyquist frequency of the {dt:.3g} s grid")
     g_grid = _on_grid(ss.g_hat, k_steps)
+    # The pair probe's: the particular ġ, g̈ on the grid, and the terms of its bound on |g̈|.
+    dg_grid = ddg_grid = curv_modal = np.zeros((2, 1))
+    curv_particular = np.zeros(2)
+    if fast.pair_band_relative > 0.0 and setup.eigen.switching:
+        w = 1j * ss.omega_half * np.arange(ss.g_hat.shape[-1])
+        dg_grid, ddg_grid = _on_grid(ss.g_hat * w, k_steps), _on_grid(ss.g_hat * w * w, k_steps)
+        curv_modal = np.ascontiguousarray(np.abs(ss.g_row * ss.lam ** 2))
+        curv_particular = np.sum(np.abs(ss.g_hat * w * w), axis=-1)
     out_grid = np.ascontiguousarray(_on_grid(ss.out_hat, k_steps))
     switching = setup.eigen.switching
-    eps = 0.0
+    eps = pair_band = 0.0
     if switching:  # ε_g as the reference sets it: closed steady state, 2048 samples of a cycle (§5.4)
-        eps = hysteresis_relative * float(np.max(np.abs(_on_grid(ss.g_hat[0], 2048))))
+        g_scale = float(np.max(np.abs(_on_grid(ss.g_hat[0], 2048))))
+        eps = hysteresis_relative * g_scale
+        pair_band = fast.pair_band_relative * g_scale
     expo = np.exp(ss.lam * dt)
     h = np.zeros(ss.lam.shape[1], complex)  # start on the closed state's periodic solution
     state = CLOSED
@@ -957,7 +1055,8 @@ def steady_response(setup: FastSetup, load, hysteresis_relative: float, cycle_s:
         state, n_sw = advance_cycle(state, h, used * cycle_s, dt, k_steps, ss.lam, expo, ss.g_row,
                                     g_grid, ss.g_hat, ss.transfer, ss.jump, ss.out_rows, out_grid,
                                     ss.out_hat, ss.omega_half, eps, switching, record_every, buf, False,
-                                    no_bounds, no_open, sw_buf, max_sw)
+                                    no_bounds, no_open, sw_buf, max_sw, pair_band, dg_grid, ddg_grid,
+                                    curv_modal, curv_particular)
         _check_switches(n_sw, used * cycle_s)
         switch_times.extend(sw_buf[: min(n_sw, max_sw)])
         used += 1
@@ -977,7 +1076,8 @@ def steady_response(setup: FastSetup, load, hysteresis_relative: float, cycle_s:
     t0 = used * cycle_s
     state, n_sw = advance_cycle(state, h, t0, dt, k_steps, ss.lam, expo, ss.g_row, g_grid, ss.g_hat,
                                 ss.transfer, ss.jump, ss.out_rows, out_grid, ss.out_hat, ss.omega_half,
-                                eps, switching, every, buf, True, bounds, s_open, sw_buf, max_sw)
+                                eps, switching, every, buf, True, bounds, s_open, sw_buf, max_sw, pair_band,
+                                dg_grid, ddg_grid, curv_modal, curv_particular)
     _check_switches(n_sw, t0)
     switch_times.extend(sw_buf[: min(n_sw, max_sw)])
     used += 1

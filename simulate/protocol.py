@@ -76,6 +76,9 @@ class DatasetConfig:
     steady_tolerance: float
     max_cycles: int
     chunk_size: int
+    # The fast solver's switch-pair probe (FastSettings.pair_band_relative): off unless a config asks
+    # (solver.pair_band_relative), so that every protocol written before it keeps its bits.
+    pair_band_relative: float = 0.0
     max_hz: float | None = None  # a band fixed in Hz: lines above max_hz at the sample's speed are not simulated (NaN)
     min_half_orders: int = 0  # with max_hz: a sample carries at least this many lines (the band's union)
 
@@ -94,7 +97,8 @@ class DatasetConfig:
 
     @property
     def fast_settings(self) -> FastSettings:
-        return FastSettings(max_cycles=self.max_cycles, steady_tolerance=self.steady_tolerance)
+        return FastSettings(max_cycles=self.max_cycles, steady_tolerance=self.steady_tolerance,
+                            pair_band_relative=self.pair_band_relative)
 
 
 def crack_webs(crankshaft: Crankshaft, web_set: str) -> tuple[int, ...]:
@@ -242,6 +246,7 @@ def load_config(path: str | Path) -> DatasetConfig:
     steady_tol = solver.number("steady_tolerance", FastSettings().steady_tolerance, positive=True, maximum=1e-3)
     max_cycles = solver.integer("max_cycles", FastSettings().max_cycles, minimum=3)
     chunk_size = solver.integer("chunk_size", 16, minimum=1)
+    pair_band = solver.number("pair_band_relative", 0.0, minimum=0.0, maximum=1.0)
     for t in (crack, op, cyl, tol, spec, noise, solver, top):
         t.done()
 
@@ -262,7 +267,7 @@ def load_config(path: str | Path) -> DatasetConfig:
         damping_tolerance=damping_tol, dashpot_tolerance=dashpot_tol, section_tolerance=section_tol,
         half_orders=half_orders, channels=tuple(channel_list), snr_db_range=snr,
         hysteresis_relative=hysteresis, steady_tolerance=steady_tol, max_cycles=max_cycles,
-        chunk_size=chunk_size, max_hz=max_hz, min_half_orders=min_lines)
+        chunk_size=chunk_size, pair_band_relative=pair_band, max_hz=max_hz, min_half_orders=min_lines)
 
 
 def band_lines(half_orders: int, max_hz: float | None, rpm: float, min_lines: int = 0) -> int:

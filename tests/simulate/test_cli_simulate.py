@@ -83,6 +83,21 @@ def test_simulate_cutoff_widens_the_fast_solvers_basis(tmp_path, capsys):
         assert f.attrs["reduced_size"] == sizes[1]
 
 
+def test_simulate_pair_band_finds_the_switches_a_grid_step_hides(tmp_path, capsys):
+    # Web 5 at a/h 0.2 and 3,000 rpm chatters: with the switch-pair probe off the 10 µs grid sees
+    # fewer switches than with it (the default); the run file says which it was.
+    counts = {}
+    for band in ("0", None):
+        argv = ["simulate", "--crankshaft", PAPER, "--rpm", "3000", "--crack", "5:0.2",
+                "--out", str(tmp_path / f"r{band}.h5"), "--json", *(["--pair-band", band] if band else [])]
+        assert main(argv) == 0
+        summary = json.loads(capsys.readouterr().out)
+        counts[band] = summary["switches"] / summary["cycles_simulated"]
+        with read_run(tmp_path / f"r{band}.h5") as f:
+            assert f.attrs["fast.pair_band_relative"] == (0.0 if band else 0.05)
+    assert counts[None] > counts["0"]
+
+
 @pytest.mark.parametrize("args,words", [
     (["--rpm", "-1500"], "--rpm"),
     (["--rpm", "0"], "--rpm"),
@@ -95,6 +110,10 @@ def test_simulate_cutoff_widens_the_fast_solvers_basis(tmp_path, capsys):
     (["--rpm", "nan"], "--rpm"),
     (["--rpm", "1500", "--cutoff-hz", "-5"], "--cutoff-hz"),
     (["--rpm", "1500", "--solver", "reference", "--cutoff-hz", "80000"], "--cutoff-hz"),
+    (["--rpm", "1500", "--pair-band", "-0.1"], "--pair-band"),
+    (["--rpm", "1500", "--pair-band", "1.5"], "--pair-band"),
+    (["--rpm", "1500", "--pair-band", "nan"], "--pair-band"),
+    (["--rpm", "1500", "--solver", "reference", "--pair-band", "0.05"], "--pair-band"),
 ])
 def test_simulate_bad_input_is_one_line_exit_2(args, words, tmp_path, capsys):
     out = tmp_path / "x.h5"

@@ -232,39 +232,110 @@ def chattering_case(files):
 
 
 def test_switch_grid_converges_on_a_chattering_web(files, chattering_case):
-    # Two crossings of the hysteresis band inside one grid step go unseen. The default 10 µs grid
-    # misses some of this web's switches; from 2.5 µs down every one is found and no line moves
-    # beyond rounding.
-    point, crack, coarse = chattering_case
-    fine, finer = (run_fast(*files, point, crack, fast=FastSettings(check_step_s=step)) for step in (2.5e-6, 6.25e-7))
+    # Two crossings of the hysteresis band inside one grid step leave no sign change on the grid.
+    # Without the pair probe the 10 µs grid misses some of this web's switches; from 2.5 µs down
+    # every one is found and no line moves beyond rounding. The probe (the default) finds them on
+    # the 10 µs grid: the same switches and the same lines as the finest grid.
+    point, crack, probed = chattering_case
+    coarse, fine, finer = (run_fast(*files, point, crack, fast=FastSettings(check_step_s=step, pair_band_relative=0.0))
+                           for step in (1e-5, 2.5e-6, 6.25e-7))
 
     def analysed_switches(r):  # the last cycle's, the one the lines come from
-        return int(np.sum(r.switch_times_s >= (r.cycles_simulated - 1) * point.cycle_s))
+        return r.switch_times_s[r.switch_times_s >= (r.cycles_simulated - 1) * point.cycle_s]
 
-    assert analysed_switches(fine) == analysed_switches(finer) > analysed_switches(coarse)
+    assert analysed_switches(fine).size == analysed_switches(finer).size > analysed_switches(coarse).size
     for ch in fine.half_orders:
         assert _worst_line_error(fine, finer, ch) < 1e-6, ch
+    assert probed.fast_settings.check_step_s == 1e-5 and probed.fast_settings.pair_band_relative > 0
+    found, truth = analysed_switches(probed), analysed_switches(finer)
+    assert found.size == truth.size
+    cycle_phase = (found - found[0]) - (truth - truth[0])  # runs may settle in different cycle counts
+    assert np.max(np.abs(cycle_phase)) < 1e-9
+    for ch in probed.half_orders:
+        assert _worst_line_error(probed, finer, ch) < 1e-6, ch
+
+
+def _one_mode_excursion(peak):
+    """g(t) = cos(ω(t − dt/2)) − 1 + peak on one step [0, dt]: both ends below 0, the middle at
+    ``peak`` (a departure h = e^{−iωdt/2} of one undamped mode λ = iω, the particular part the
+    constant peak − 1)."""
+    omega, dt = 2 * math.pi * 20000.0, 1e-5
+    lam = np.array([1j * omega])
+    h = np.array([np.exp(-0.5j * omega * dt)])
+    g_row = np.array([1.0 + 0j])
+    g_hat = np.array([peak - 1.0 + 0j])
+
+    def jet(t):  # g, ġ, g̈ in closed form
+        z = h[0] * np.exp(lam[0] * t)
+        return (z + g_hat[0]).real, (lam[0] * z).real, (lam[0] ** 2 * z).real
+
+    return lam, h, g_row, g_hat, dt, jet
+
+
+@pytest.mark.parametrize("peak,found", [(0.05, True), (-0.05, False)])
+def test_pair_probe_finds_an_excursion_inside_one_step(peak, found):
+    # The closed state leaves when g rises past ε; here g rises past it and falls back inside one
+    # step (peak > 0) or only comes near (peak < 0). The probe reports a point past the band, on g
+    # itself, or nothing.
+    from simulate.fast import _pair_probe
+
+    lam, h, g_row, g_hat, dt, jet = _one_mode_excursion(peak)
+    (g0, d0, c0), (g1, d1, c1) = jet(0.0), jet(dt)
+    assert g0 < 0 and g1 < 0
+    h_tau = np.empty(1, complex)
+    tau, g = _pair_probe(h, lam, g_row, g_hat, 0.0, 0.0, dt, 0.0, g0, d0, c0, g1, d1, c1, True, h_tau)
+    if found:
+        assert 0 < tau < dt and g > 0
+        assert g == pytest.approx(jet(tau)[0], abs=1e-12)
+        assert h_tau[0] == pytest.approx(h[0] * np.exp(lam[0] * tau))
+    else:
+        assert tau == 0.0
+
+
+def _exact(files, point, crack, step=1.25e-6, pair_band=FastSettings.pair_band_relative):
+    """The full model (a cutoff above its highest mode: nothing reduced) on a switch grid."""
+    return run_fast(*files, point, crack, fast=FastSettings(cutoff_hz=1e9, check_step_s=step, pair_band_relative=pair_band))
+
+
+@pytest.fixture(scope="module")
+def exact_chattering(files, chattering_case):
+    point, crack, _ = chattering_case
+    return _exact(files, point, crack)
 
 
 @pytest.mark.slow
-def test_fast_solver_against_the_exact_solution_on_a_chattering_web(files, chattering_case):
+def test_pair_probe_finds_switch_pairs_of_the_full_model_a_fine_grid_misses(files, chattering_case, exact_chattering):
+    # The full model's MHz modes make switch pairs inside even a 1.25 µs step here: without the
+    # probe that grid sees fewer switches than a 0.3125 µs one; with it, the same switches and lines.
+    point, crack, _ = chattering_case
+    unprobed, finest = (_exact(files, point, crack, step, 0.0) for step in (1.25e-6, 3.125e-7))
+    rate = {name: r.switch_times_s.size / r.cycles_simulated
+            for name, r in (("unprobed", unprobed), ("finest", finest), ("probed", exact_chattering))}
+    assert rate["unprobed"] < rate["finest"] == pytest.approx(rate["probed"], abs=1e-9)
+    for ch in finest.half_orders:
+        assert _worst_line_error(exact_chattering, finest, ch) < 1e-8, ch
+
+
+@pytest.mark.slow
+def test_fast_solver_against_the_exact_solution_on_a_chattering_web(files, chattering_case, exact_chattering):
     """Issue 5's 1% clause where the reference cannot judge it. With every mode of the 456-dof
     model in the basis (a cutoff above the highest) and a fine grid nothing is reduced or missed:
     the run is the exact propagation of the full model, the limit of the reference's step
     refinement (benchmarks/fast_vs_reference.py --truth exact). The 20 kHz reduction chatters about
-    a third as often as the full model, yet every channel's R_c is within 1% of it at the default
-    grid and within 0.1% on a grid that finds every switch, whose torsion and axial lines are
-    within 1% of it too."""
+    a third as often as the full model, yet with every switch of its own found (the default: the
+    pair probe on the 10 µs grid) every channel's R_c is within 0.1% of it and the torsion and
+    axial lines within 1%; without the probe, R_c is within 1%. (The truth's own probe is checked
+    against a finer grid above.)"""
     point, crack, run = chattering_case
-    exact = run_fast(*files, point, crack, fast=FastSettings(cutoff_hz=1e9, check_step_s=1.25e-6))
-    fine = run_fast(*files, point, crack, fast=FastSettings(check_step_s=2.5e-6))
+    exact = exact_chattering
+    unprobed = run_fast(*files, point, crack, fast=FastSettings(pair_band_relative=0.0))
     assert exact.reduced_size > 4 * run.reduced_size  # the whole model, not a reduction of it
-    assert exact.switch_times_s.size / exact.cycles_simulated > 2 * fine.switch_times_s.size / fine.cycles_simulated
+    assert exact.switch_times_s.size / exact.cycles_simulated > 2 * run.switch_times_s.size / run.cycles_simulated
     for ch in ("torsion", "axial"):
-        assert _worst_line_error(fine, exact, ch) < 0.01, ch
+        assert _worst_line_error(run, exact, ch) < 0.01, ch
     for ch in run.crack_index:
-        assert run.crack_index[ch] == pytest.approx(exact.crack_index[ch], rel=1e-2), ch
-        assert fine.crack_index[ch] == pytest.approx(exact.crack_index[ch], rel=1e-3), ch
+        assert unprobed.crack_index[ch] == pytest.approx(exact.crack_index[ch], rel=1e-2), ch
+        assert run.crack_index[ch] == pytest.approx(exact.crack_index[ch], rel=1e-3), ch
 
 
 def test_undamped_system_is_a_clear_solver_error():

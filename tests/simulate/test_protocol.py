@@ -89,6 +89,18 @@ def test_shipped_configs_load(name):
         assert c.harmonics == 40 and c.snr_db_range is None and c.pressure_scatter == 0
 
 
+def test_switch_pair_probe_is_off_unless_a_config_asks(tmp_path):
+    # Every protocol written before the fast solver's switch-pair probe keeps its bits: the probe
+    # (on by default in FastSettings) runs in a dataset only where its config sets it.
+    from simulate.fast import FastSettings
+
+    assert FastSettings().pair_band_relative > 0
+    for name in ("smoke", "realistic", "realistic_union_intact", "realistic_union_intact_snr30"):
+        assert load_config(CONFIGS / f"{name}.toml").fast_settings.pair_band_relative == 0.0, name
+    asked = load_config(write(tmp_path, SMOKE.replace("chunk_size = 4", "chunk_size = 4\npair_band_relative = 0.05")))
+    assert asked.fast_settings.pair_band_relative == 0.05
+
+
 def test_pin_and_journal_side_webs():
     c = load_config(CONFIGS / "smoke.toml").crankshaft
     pin, journal = crack_webs(c, "pin_side"), crack_webs(c, "journal_side")
@@ -118,6 +130,9 @@ def test_pin_and_journal_side_webs():
     ("section = 0.02", "section = 0.5", "tolerances.section"),
     ("healthy_fraction = 0.3", "healthy_fraction = 1.3", "crack.healthy_fraction"),
     ("chunk_size = 4", "chunk_size = 0", "solver.chunk_size"),
+    ("chunk_size = 4", "chunk_size = 4\npair_band_relative = -0.1", "solver.pair_band_relative"),
+    ("chunk_size = 4", "chunk_size = 4\npair_band_relative = 2.0", "solver.pair_band_relative"),
+    ("chunk_size = 4", "chunk_size = 4\npair_band = 0.05", "solver.pair_band: unknown key"),
     ("half_orders = 80", "half_orders = 80\nmax_hz = 800.0", "spectra.max_hz"),  # < line 41 at 2,400 rpm
     ("half_orders = 80", "half_orders = 80\nmax_hz = -3000.0", "spectra.max_hz"),
     ("half_orders = 80", "half_orders = 80\nmax_hz = 1000.0", "band at the top speed"),  # harmonics below
