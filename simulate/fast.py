@@ -485,14 +485,21 @@ def _g_at(h, lam, g_row, g_hat, omega_half, t0, tau, h_tau):
 
 
 @njit(cache=True)
-def _g_jet(h, lam, g_row, g_hat, omega_half, t):
-    """ġ and g̈ at t for the departure h given at t itself: no exponential to evaluate."""
+def _jet_modal_sums(h, lam, g_row):
+    """Σ_j g_j λ_j h_j and Σ_j g_j λ_j² h_j (complex): the modal part of ġ and g̈ for the departure h."""
     d = complex(0.0, 0.0)
     dd = complex(0.0, 0.0)
     for j in range(h.size):
         e = g_row[j] * h[j] * lam[j]
         d += e
         dd += lam[j] * e
+    return d, dd
+
+
+@njit(cache=True)
+def _g_jet(h, lam, g_row, g_hat, omega_half, t):
+    """ġ and g̈ at t for the departure h given at t itself: no exponential to evaluate."""
+    d, dd = _jet_modal_sums(h, lam, g_row)
     z = complex(math.cos(omega_half * t), math.sin(omega_half * t))
     p = complex(1.0, 0.0)
     for n in range(g_hat.size):
@@ -597,12 +604,7 @@ PAIR_SAMPLES = 16  # where the pair probe looks for the quintic's extremum insid
 @njit(cache=True)
 def _jet_modal(h, lam, g_row):
     """The modal part of ġ and g̈ for the departure h (the particular part comes from a grid)."""
-    d = complex(0.0, 0.0)
-    dd = complex(0.0, 0.0)
-    for j in range(h.size):
-        e = g_row[j] * h[j] * lam[j]
-        d += e
-        dd += lam[j] * e
+    d, dd = _jet_modal_sums(h, lam, g_row)
     return d.real, dd.real
 
 
