@@ -602,6 +602,19 @@ PAIR_SAMPLES = 16  # where the pair probe looks for the quintic's extremum insid
 
 
 @njit(cache=True)
+def _curvature_bound(h, curv_modal, curv_particular):
+    """A bound on |g̈| over any later time in the same state, for the departure h now.
+
+    g̈ = Re Σ_j g_j λ_j² h_j e^{λ_j τ} + Re Σ_n ĝ_n (inΩ₁)² e^{inΩ₁t}; every carried mode decays
+    (Re λ_j < 0), so |g̈| ≤ Σ_j |g_j λ_j²| (|Re h_j| + |Im h_j|) + Σ_n |ĝ_n| (nΩ₁)², with
+    curv_modal = |g_j λ_j²| and curv_particular the second sum (|Re| + |Im| ≥ |·|: no hypot)."""
+    bound = curv_particular
+    for j in range(h.size):
+        bound += curv_modal[j] * (abs(h[j].real) + abs(h[j].imag))
+    return bound
+
+
+@njit(cache=True)
 def _jet_modal(h, lam, g_row):
     """The modal part of ġ and g̈ for the departure h (the particular part comes from a grid)."""
     d, dd = _jet_modal_sums(h, lam, g_row)
@@ -764,11 +777,7 @@ def advance_cycle(state, h, t_start, dt, k_steps, lam, expo, g_row, g_grid, g_ha
             # g in one step (dt²/8 · max|g̈|; every mode decays, so |g̈| ≤ Σ|g_j λ_j²| |h_j| + the
             # particular part's bound, |Re| + |Im| ≥ |·|): most near-band steps stop here.
             gap = edge - max(g_now, g_end) if state == 0 else min(g_now, g_end) - edge
-            bound = curv_particular[state]
-            w_s = curv_modal[state]
-            for j in range(n):
-                bound += w_s[j] * (abs(h0[j].real) + abs(h0[j].imag))
-            if gap > 0.125 * bound * dt * dt:
+            if gap > 0.125 * _curvature_bound(h0, curv_modal[state], curv_particular[state]) * dt * dt:
                 g_now = g_end
                 continue
         t0 = t_start + k * dt

@@ -272,6 +272,29 @@ def _one_mode_excursion(peak):
     return lam, h, g_row, g_hat, dt, jet
 
 
+def test_curvature_bound_holds_over_any_later_time():
+    # The pair probe's screen skips a step whose chord lies farther from the band than dt²/8 ·
+    # max|g̈|: the bound must hold at every later time in the state. Random decaying modes and a
+    # particular series, g̈ sampled densely over many of their periods.
+    from simulate.fast import _curvature_bound
+
+    rng = np.random.default_rng(7)
+    omega_half = 2 * math.pi * 12.5
+    for _ in range(20):
+        n = 12
+        lam = -rng.uniform(10.0, 3e3, n) + 1j * rng.uniform(0.0, 2 * math.pi * 2e4, n)
+        h = rng.normal(size=n) + 1j * rng.normal(size=n)
+        g_row = rng.normal(size=n) + 1j * rng.normal(size=n)
+        g_hat = rng.normal(size=6) + 1j * rng.normal(size=6)
+        w = 1j * omega_half * np.arange(6)
+        bound = _curvature_bound(h, np.abs(g_row * lam ** 2), float(np.sum(np.abs(g_hat * w * w))))
+        tau = np.linspace(0.0, 2e-3, 20001)
+        gdd = (np.exp(np.outer(tau, lam)) @ (g_row * lam ** 2 * h)).real
+        gdd += (np.exp(np.outer(tau, w)) @ (g_hat * w * w)).real
+        assert np.max(np.abs(gdd)) <= bound
+        assert np.max(np.abs(gdd)) > 0.05 * bound  # and it is not vacuous
+
+
 @pytest.mark.parametrize("peak,found", [(0.05, True), (-0.05, False)])
 def test_pair_probe_finds_an_excursion_inside_one_step(peak, found):
     # The closed state leaves when g rises past ε; here g rises past it and falls back inside one
