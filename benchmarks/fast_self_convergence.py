@@ -18,6 +18,8 @@ the largest median line error and the largest R_c error over the six channels.
     40k        40 kHz, 2.5 µs
     80k        80 kHz, 2.5 µs
     160k       160 kHz, 2.5 µs
+    160k/10us  160 kHz on the protocol's or the default grid (10 µs) with the pair probe: with it
+               a higher cutoff needs no finer grid
     exact      every mode, 1.25 µs with the pair probe (the truth; it equals the full model on a
                0.3125 µs grid without the probe to 1.4e-10: --exact-grids-us)
 
@@ -71,6 +73,7 @@ def variants(base: FastSettings) -> dict:
             "40k": replace(base, cutoff_hz=40000.0, check_step_s=2.5e-6),
             "80k": replace(base, cutoff_hz=80000.0, check_step_s=2.5e-6),
             "160k": replace(base, cutoff_hz=160000.0, check_step_s=2.5e-6),
+            "160k/10us": replace(base, cutoff_hz=160000.0, pair_band_relative=FastSettings.pair_band_relative),
             "exact": exact_settings(base)}
 
 
