@@ -923,7 +923,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fast solver: highest closed-state mode kept (default 20000; the rest enter through "
                         "static corrections). On a web whose crack chatters the worst torsion and axial "
                         "lines are up to 2.7%% off the exact solution at 20 kHz and within 1%% at 160 kHz, "
-                        "14-22 times slower (benchmarks/fast_self_convergence.py)"),
+                        "14-22 times slower (benchmarks/fast_self_convergence.py)")
     p.add_argument("--pair-band", type=_float, default=None, metavar="R",
                    help="fast solver: a grid step whose ends both lie within R × max|g| of the hysteresis band "
                         "is probed for two switches inside it (default 0.05; 0: off, which misses some "
