@@ -76,15 +76,15 @@ def main():
     # costs. (Finding those switches with a 2.5 µs grid instead cost 52x -> 42x in this table.)
     print("case                                   reference s   fast s alone  ratio   fast s shared  ratio  "
           "set-up s   cycles  alone, no probe  ratio")
-    alone, shared, fine, setups, caches, floor_cases = [], [], [], {}, {}, []
+    alone, shared, unprobed, setups, caches, floor_cases = [], [], [], {}, {}, []
     for rpm, harm, crack in ((600.0, 40, Crack(16, 0.2)), (1500.0, 40, Crack(16, 0.2)),
                              (3000.0, 40, Crack(16, 0.2)), (1500.0, None, Crack(16, 0.2)),
                              (1500.0, 40, Crack(5, 0.2)), (1500.0, 40, None)):
         point = OperatingPoint(rpm, harmonics=harm)
         _, t_ref = cpu(run_simulation, crank, engine, point, crack, SolverSettings())
         fast, t_alone = cpu(run_fast, crank, engine, point, crack)
-        _, t_fine = cpu(run_fast, crank, engine, point, crack, fast=FastSettings(pair_band_relative=0.0))
-        fine.append(t_ref / t_fine)
+        _, t_unprobed = cpu(run_fast, crank, engine, point, crack, fast=FastSettings(pair_band_relative=0.0))
+        unprobed.append(t_ref / t_unprobed)
         if crack not in caches:  # the set-up, once per crankshaft and crack
             caches[crack] = FastModelCache()
             _, setups[crack] = cpu(caches[crack].get, crank, engine, crack, SolverSettings().damping,
@@ -97,10 +97,10 @@ def main():
         label = f"{rpm:5.0f} rpm {'all' if harm is None else harm:>3} harm " + (
             f"crack {crack.element}:{crack.depth_ratio:g}" if crack else "no crack")
         print(f"{label:38s} {t_ref:10.2f} {t_alone:12.3f} {t_ref / t_alone:6.0f}x {t_shared:13.4f} "
-              f"{t_ref / t_shared:6.0f}x {setups[crack]:8.3f} {fast.cycles_simulated:8d} {t_fine:15.3f} "
-              f"{t_ref / t_fine:6.0f}x")
+              f"{t_ref / t_shared:6.0f}x {setups[crack]:8.3f} {fast.cycles_simulated:8d} {t_unprobed:15.3f} "
+              f"{t_ref / t_unprobed:6.0f}x")
     print(f"geometric-mean speed-up: alone {geomean(alone):.0f}x, set-up shared {geomean(shared):.0f}x, "
-          f"alone without the pair probe {geomean(fine):.0f}x")
+          f"alone without the pair probe {geomean(unprobed):.0f}x")
 
     # A speed sweep on one crankshaft and crack (a run-up's operating points), every set-up paid:
     # the same nine simulations by both solvers, totals and their ratio per simulation.
