@@ -219,6 +219,49 @@ def _has_phases(f, phases: str | None) -> bool:
     return True
 
 
+class _LineCheck:
+    """Refuses a file whose stored lines are not what the generator writes: inside each sample's
+    band a finite amplitude ≥ 0 (and a finite phase), above it (a protocol with ``spectra.max_hz``)
+    NaN. fletcher32 catches a flipped bit, not a value written into the file by something else;
+    without this a NaN inside the band would silently read as "outside the band" (the training
+    mean) in training and as a crash in a baseline of `evaluate`."""
+
+    def __init__(self, f):
+        from simulate.protocol import band_lines
+
+        self.path = f.filename
+        self.status = read(f, "meta/status")
+        half_orders = f["spectra"].shape[2]
+        max_hz, min_lines = _band(f.attrs["config_toml"])
+        if max_hz is None:
+            self.n_band = np.full(self.status.size, half_orders)
+        else:
+            rpm = read(f, "params/rpm")
+            self.n_band = np.array([band_lines(half_orders, max_hz, float(r), min_lines) if np.isfinite(r) and r > 0
+                                    else half_orders for r in rpm])
+
+    def __call__(self, rows: np.ndarray, amplitudes: np.ndarray, phases: np.ndarray | None = None) -> None:
+        rows = np.asarray(rows)
+        ok = self.status[rows] == OK  # a failed simulation's row carries no lines and is never read as one
+        if not ok.any():
+            return
+        inside = np.arange(amplitudes.shape[-1])[None, None, :] < self.n_band[rows][:, None, None]
+        a = amplitudes[ok]
+        inside = np.broadcast_to(inside[ok], a.shape)
+        with np.errstate(invalid="ignore"):
+            bad = np.where(inside, ~(np.isfinite(a) & (a >= 0)), ~np.isnan(a))
+        what = "amplitude"
+        if phases is not None and not bad.any():
+            bad = inside & ~np.isfinite(phases[ok])
+            what, a = "phase", phases[ok]
+        if bad.any():
+            i, c, k = (int(v) for v in np.argwhere(bad)[0])
+            where = "inside" if inside[i, c, k] else "above"
+            raise InputError(f"{self.path}: sample {int(rows[ok][i])}, channel {c}, half-order {k + 1}: {what} "
+                             f"{float(a[i, c, k]):.6g} {where} its band (a corrupted file: the generator writes finite "
+                             "amplitudes ≥ 0 inside a band and NaN above it)")
+
+
 READ_BLOCK_CHUNKS = 32  # file chunks read at once by read_features (32 × 16 rows: ≈ 30 MB of float64 work arrays)
 READ_THREADS = 2  # blocks read_features works on at once
 
@@ -236,6 +279,7 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None, ab
         sorted_rows = rows[order]
         rpm = read(f, "params/rpm_measured") if table is not None or hz_step is not None else None
         with_phases = _has_phases(f, phases)
+        check = _LineCheck(f)
         result = np.empty((rows.size, input_rows(data.shape[1], relative, table, absolute, hz_step, phases),
                            data.shape[2]), np.float32)
         # READ_BLOCK_CHUNKS chunks a read: one h5py call per chunk cost a third of a 45k file's
@@ -254,9 +298,10 @@ def read_features(path, rows: np.ndarray, relative: bool = False, table=None, ab
             start, stop, first = block
             picked = sorted_rows[start:stop]
             part = slice(first, int(picked[-1]) + 1)
-            values = read(f, "spectra", part)
+            values = read(f, "spectra", part)[picked - first]
             line_phases = read(f, "spectra_phase", part)[picked - first] if with_phases else None
-            result[order[start:stop]] = model_inputs(values[picked - first], relative, table,
+            check(picked, values, line_phases)
+            result[order[start:stop]] = model_inputs(values, relative, table,
                                                      None if rpm is None else rpm[picked], absolute, hz_step,
                                                      phases, line_phases)
 
@@ -271,7 +316,9 @@ def read_spectra(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     fits in memory, and h5py's point selection is slow)."""
     rows = np.asarray(rows)
     with open_dataset(path) as f:
-        return read(f, "spectra")[rows], read(f, "params/noise_line_rms")[rows]
+        amplitudes = read(f, "spectra")[rows]
+        _LineCheck(f)(rows, amplitudes)
+        return amplitudes, read(f, "params/noise_line_rms")[rows]
 
 
 def read_lines(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -280,7 +327,9 @@ def read_lines(path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rows = np.asarray(rows)
     with open_dataset(path) as f:
         _has_phases(f, "crank_angle")
-        return read(f, "spectra")[rows], read(f, "spectra_phase")[rows]
+        amplitudes, phases = read(f, "spectra")[rows], read(f, "spectra_phase")[rows]
+        _LineCheck(f)(rows, amplitudes, phases)
+        return amplitudes, phases
 
 
 def transplant_signatures(amplitudes: np.ndarray, phases: np.ndarray, signatures: np.ndarray):
@@ -503,6 +552,7 @@ class SpectraDataset(torch.utils.data.Dataset):
         self.relative, self.healthy_table, self.absolute, self.hz_step = relative, healthy_table, absolute, hz_step
         self.phases = phases
         self._file = None
+        self._check = None
         self._cache = (None, None)
 
     def __len__(self):
@@ -518,7 +568,11 @@ class SpectraDataset(torch.utils.data.Dataset):
             needs_rpm = self.healthy_table is not None or self.hz_step is not None
             rpm = read(self._file, "params/rpm_measured", part) if needs_rpm else None
             line_phases = read(self._file, "spectra_phase", part) if _has_phases(self._file, self.phases) else None
-            self._cache = (block, model_inputs(read(self._file, "spectra", part), self.relative,
+            amplitudes = read(self._file, "spectra", part)
+            if self._check is None:
+                self._check = _LineCheck(self._file)
+            self._check(np.arange(part.start, part.start + amplitudes.shape[0]), amplitudes, line_phases)
+            self._cache = (block, model_inputs(amplitudes, self.relative,
                                                self.healthy_table, rpm, self.absolute, self.hz_step,
                                                self.phases, line_phases))
         return self._cache[1][row - block * chunk]

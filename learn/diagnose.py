@@ -34,17 +34,20 @@ def read_signal_file(path: str | Path) -> tuple[dict[str, np.ndarray], float]:
     if path.suffix.lower() == ".npz":
         try:
             with np.load(path, allow_pickle=False) as z:
-                data = {k: np.asarray(z[k], float) for k in z.files}
+                data = {k: np.asarray(z[k]) for k in z.files}  # each channel checked by measured_lines
         except Exception as exc:  # zipfile/numpy raise several types for a foreign file
             raise InputError(f"--signal {path}: not a readable NPZ file ({type(exc).__name__})") from None
-        if "sample_rate_hz" not in data or data["sample_rate_hz"].size != 1:
-            raise InputError(f"--signal {path}: needs a scalar 'sample_rate_hz' array")
-        fs = float(data.pop("sample_rate_hz"))
+        rate = data.pop("sample_rate_hz", None)
+        if rate is None or rate.size != 1 or rate.dtype.kind not in "iuf":
+            raise InputError(f"--signal {path}: needs a scalar 'sample_rate_hz' array (a real number)")
+        fs = float(rate.reshape(()))
     elif path.suffix.lower() == ".csv":
+        if not path.read_bytes().strip():
+            raise InputError(f"--signal {path}: empty file")
         try:
             table = np.genfromtxt(path, delimiter=",", names=True, dtype=float)
-        except Exception as exc:
-            raise InputError(f"--signal {path}: not a readable CSV file ({exc})") from None
+        except Exception as exc:  # genfromtxt's message lists each bad row on a line of its own
+            raise InputError(f"--signal {path}: not a readable CSV file ({' '.join(str(exc).split())})") from None
         names = table.dtype.names or ()
         if "time_s" not in names:
             raise InputError(f"--signal {path}: the CSV header needs a 'time_s' column")
@@ -85,6 +88,12 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
         raise InputError(f"--signal: sample rate {fs:g} Hz is too low: line k = {half_orders} at {rpm:g} rpm is "
                          f"{top_hz:g} Hz, so the rate must exceed {2 * top_hz:g} Hz")
     cycle_s = 120.0 / rpm
+    for c in channels:
+        x = np.asarray(signals[c])
+        if x.dtype.kind not in "iuf":
+            raise InputError(f"--signal: channel {c!r} holds {x.dtype} values; a channel is real numbers")
+        if x.ndim != 1:
+            raise InputError(f"--signal: channel {c!r} has shape {x.shape}; a channel is one time series (1-D)")
     lengths = {c: signals[c].size for c in channels}
     n = min(lengths.values())
     if len(set(lengths.values())) != 1:

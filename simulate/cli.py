@@ -1014,7 +1014,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="RUN_DIR", help="folder for model.pt, split.npz, history.json")
     p.add_argument("--config", metavar="TOML", help="training settings (learn/train.py: TrainConfig)")
     p.add_argument("--epochs", type=_positive_int, help="override the config's epochs")
-    p.add_argument("--seed", type=int, help="override the config's seed (split, initialisation, batches)")
+    p.add_argument("--seed", type=_nonnegative_int, help="override the config's seed (split, initialisation, batches)")
     p.add_argument("--init-seed", type=_nonnegative_int,
                    help="initialisation, dropout and batch order only; the split stays the seed's (ensemble members)")
     p.add_argument("--healthy-table", metavar="FILE.npz",

@@ -40,6 +40,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
 
+from .errors import InputError
 from .spectra import CHANNELS, PAPER_IN_BAND, crack_index, fixed_frame_bending, steady_state_error
 
 # Output rows: accelerations of the torsion and axial channels, (u, v, a) of the bending node.
@@ -81,8 +82,6 @@ class FastSettings:
     pair_band_relative: float = 0.05
 
     def __post_init__(self):
-        from .errors import InputError
-
         for name in ("cutoff_hz", "check_step_s", "steady_tolerance"):
             value = getattr(self, name)
             if not (value > 0 and math.isfinite(value)):
@@ -125,6 +124,14 @@ class ReducedModel:
     damping: tuple[np.ndarray, np.ndarray]  # Ψᵀ D_s Ψ
     rigid_damping: np.ndarray  # Φ_rᵀ D Φ_r (the same in both states)
     n_modes: int  # closed-state modes among the r vectors (the rest are static corrections)
+
+
+def first_flexible_hz(stiffness, mass) -> float:
+    """The lowest natural frequency above 1 Hz of (K_a, M), in Hz (the rigid modes sit at ~0)."""
+    k = stiffness.toarray() if sp.issparse(stiffness) else np.asarray(stiffness)
+    m = mass.toarray() if sp.issparse(mass) else np.asarray(mass)
+    lam = sla.eigh(k, m, eigvals_only=True, subset_by_index=(0, min(12, k.shape[0] - 1)))
+    return math.sqrt(lam[lam > (2 * math.pi * 1.0) ** 2][0]) / (2 * math.pi)
 
 
 def closed_modes(stiffness, mass, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -1010,8 +1017,6 @@ def steady_response(setup: FastSetup, load, hysteresis_relative: float, cycle_s:
     k_steps = math.ceil(cycle_s / fast.check_step_s - 1e-9)
     dt = cycle_s / k_steps
     if 2 * band >= k_steps:
-        from .errors import InputError
-
         raise InputError(f"band of {band} half-orders exceeds the Nyquist frequency of the {dt:.3g} s grid")
     g_grid = _on_grid(ss.g_hat, k_steps)
     # The pair probe's: the particular ġ, g̈ on the grid, and the terms of its bound on |g̈|.
@@ -1119,7 +1124,14 @@ def prepare_fast_model(crankshaft, engine, crack=None, damping_spec=None, cutoff
     def first_mode_hz(model):  # one eigensolution serves the Rayleigh fit and the reduction
         modes.append(closed_modes(model.stiffness, model.mass, cutoff_hz))
         lam = modes[0][0]
-        return math.sqrt(lam[lam > (2 * math.pi * 1.0) ** 2][0]) / (2 * math.pi)
+        flexible = lam[lam > (2 * math.pi * 1.0) ** 2]
+        if flexible.size == 0:
+            # The Rayleigh fit is anchored on the first flexible mode (physics.md §6), and a
+            # reduction without a single flexible mode is no model of the crankshaft.
+            lowest = first_flexible_hz(model.stiffness, model.mass)
+            raise InputError(f"cutoff_hz = {cutoff_hz:g}: below the crankshaft's first flexible mode "
+                             f"({lowest:.1f} Hz); the fast solver keeps the modes up to the cutoff")
+        return math.sqrt(flexible[0]) / (2 * math.pi)
 
     states = assemble_states(crankshaft, engine, crack, damping_spec, first_mode_hz)
     setup = fast_setup(states.mass, states.stiffness, states.damping, load_directions(engine, states.model),

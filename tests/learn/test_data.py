@@ -298,3 +298,40 @@ def test_normalizer_in_blocks_is_the_whole_array_statistics_bit_for_bit(monkeypa
     z2, _ = norm.apply(own, rpm, overwrite=True)
     assert z2 is own
     np.testing.assert_array_equal(z2, expected)
+
+
+@pytest.mark.parametrize("dataset, value, message", [
+    ("spectra", np.nan, "amplitude nan inside its band"),
+    ("spectra", -1e-3, "amplitude -0.001 inside its band"),
+    ("spectra", np.inf, "amplitude inf inside its band"),
+    ("spectra_phase", np.nan, "phase nan inside its band"),
+])
+def test_a_line_the_generator_cannot_write_is_refused_by_every_reader(learnable, tmp_path, dataset, value, message):
+    # A value written into a complete file by something else passes fletcher32. Inside a band the
+    # generator writes finite amplitudes ≥ 0 and finite phases; every reader names the first
+    # offending line instead of training on it as "outside the band" or crashing in a baseline.
+    import shutil
+
+    import h5py
+
+    from learn.data import Normalizer, SpectraDataset, read_features, read_lines, read_spectra, read_table
+
+    bad = tmp_path / "bad.h5"
+    shutil.copy(learnable, bad)
+    table = read_table(bad)
+    row = int(table.index[7])
+    with h5py.File(bad, "r+") as f:
+        f[dataset][row, 1, 4] = value
+    where = f"sample {row}, channel 1, half-order 5: {message}"
+    readers = [lambda: read_features(bad, table.index, phases="crank_angle"), lambda: read_lines(bad, table.index)]
+    if dataset == "spectra":
+        readers += [lambda: read_features(bad, table.index), lambda: read_spectra(bad, table.index)]
+    for reader in readers:
+        with pytest.raises(InputError, match=where):
+            reader()
+    clean = read_features(learnable, table.index[:4])  # the untouched rows of a file read as before
+    norm = Normalizer.fit(clean, table.rpm[:4])
+    items = SpectraDataset(table, np.arange(len(table)), norm, phases="crank_angle")
+    with pytest.raises(InputError, match=where):
+        items[7]
+    assert read_features(learnable, table.index).shape[0] == len(table)

@@ -87,6 +87,9 @@ def test_diagnose_prints_a_verdict(model, learnable, tmp_path, capsys):
 @pytest.mark.parametrize("case,message", [
     ("low_rate", "sample rate"), ("short", "shorter than one engine cycle"),
     ("missing", "channel 'bending_z' is missing"), ("nan", "NaN"), ("rpm", "--rpm"), ("suffix", ".npz or .csv"),
+    ("two_d", "channel 'torsion' has shape (3, "), ("complex", "channel 'torsion' holds complex128 values"),
+    ("rate_text", "needs a scalar 'sample_rate_hz'"), ("empty_csv", "empty file"),
+    ("ragged_csv", "not a readable CSV file (Some errors were detected ! Line #4"),
 ])
 def test_diagnose_bad_input_is_one_line_exit_2(model, learnable, tmp_path, capsys, case, message):
     sig, rpm, _ = stored_signal(learnable)
@@ -104,6 +107,19 @@ def test_diagnose_bad_input_is_one_line_exit_2(model, learnable, tmp_path, capsy
     elif case == "rpm":
         write_npz(path, sig, fs)
         rpm_arg = -5.0
+    elif case in ("two_d", "complex", "rate_text"):
+        data = {c: np.tile(sig[i], 3) for i, c in enumerate(CHANNELS)}
+        if case == "two_d":
+            data["torsion"] = data["torsion"].reshape(3, -1)
+        if case == "complex":
+            data["torsion"] = data["torsion"].astype(complex)
+        np.savez(path, sample_rate_hz="fast" if case == "rate_text" else fs, **data)
+    elif case == "empty_csv":
+        path = tmp_path / "rec.csv"
+        path.write_text("\n")
+    elif case == "ragged_csv":  # genfromtxt's multi-line message, on one line
+        path = tmp_path / "rec.csv"
+        path.write_text("time_s,torsion\n0,1\n1,2\n2,3,4\n3,4\n")
     else:
         path = tmp_path / "rec.txt"
         path.write_text("x")

@@ -169,9 +169,10 @@ def test_init_seed_keeps_the_split_and_changes_the_weights(run, learnable, tmp_p
     toml.write_text("init_seed = -1\n")
     with pytest.raises(InputError, match="init_seed"):
         load_train_config(toml)
-    with pytest.raises(SystemExit) as exc:  # the CLI's override: refused by argparse, exit code 2
-        main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--init-seed", "-1"])
-    assert exc.value.code == 2
+    for flag in ("--init-seed", "--seed"):  # the CLI's overrides: refused by argparse, exit code 2
+        with pytest.raises(SystemExit) as exc:
+            main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), flag, "-1"])
+        assert exc.value.code == 2
 
 
 def test_evaluate_writes_every_metric_with_intervals_and_figures(run, learnable, tmp_path):
@@ -229,6 +230,14 @@ def test_a_band_fixed_in_hz_trains_evaluates_and_is_not_mixed_with_another_band(
     assert np.isfinite(m["baselines"]["threshold"]["presence_auc"])
     with pytest.raises(InputError, match=r"band_max_hz \(None\) differ"):
         evaluate(tmp_path / "run" / "model.pt", learnable, tmp_path / "eval2", resamples=10, progress=False)
+    # A finite line above a sample's band is not the generator's either: refused, named.
+    row = int(np.argmin(carried))
+    with h5py.File(banded, "r+") as f:
+        f["spectra"][row, 2, carried[row]] = 1.0
+    from learn.data import read_features, read_table
+
+    with pytest.raises(InputError, match=f"sample {row}, channel 2, half-order {carried[row] + 1}: amplitude 1 above"):
+        read_features(banded, read_table(banded).index)
 
 
 def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):

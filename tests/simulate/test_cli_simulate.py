@@ -127,6 +127,19 @@ def test_simulate_bad_input_is_one_line_exit_2(args, words, tmp_path, capsys):
     assert not out.exists()
 
 
+def test_simulate_cutoff_below_the_first_flexible_mode_is_refused(tmp_path, capsys):
+    # A cutoff under the first flexible mode leaves the reduction no mode to keep and the
+    # Rayleigh fit no anchor: one line naming the field and that mode, as `modes` computes it.
+    assert main(["modes", "--crankshaft", PAPER, "--count", "1", "--json"]) == 0
+    first_hz = json.loads(capsys.readouterr().out)["modes"][0]["frequency_hz"]
+    out = tmp_path / "x.h5"
+    code = main(["simulate", "--crankshaft", PAPER, "--rpm", "1500", "--cutoff-hz", f"{0.9 * first_hz}",
+                 "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "cutoff_hz" in err and f"({first_hz:.1f} Hz)" in err and err.count("\n") == 1
+    assert not out.exists()
+
+
 def test_simulate_without_engine_file(tmp_path, capsys):
     text = Path(PAPER).read_text().replace('engine = "../engines/paper_engine.toml"', "")
     path = tmp_path / "noengine.toml"
