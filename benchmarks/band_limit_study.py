@@ -39,7 +39,7 @@ data.Normalizer.apply = _masked_apply
 def test_presence(model_path):
     model, ckpt = load_model(model_path)
     t = data.read_table(ckpt["dataset_path"])
-    rows = np.load(Path(model_path).parent / "split.npz")["test"]
+    rows = data.load_split(model_path, ckpt)["test"]
     pos = np.searchsorted(t.index, rows)
     x, r = data.Normalizer.from_state(ckpt["normalizer"]).apply(
         data.read_features(ckpt["dataset_path"], rows, **checkpoint_inputs(ckpt)), t.rpm[pos])

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from sklearn.metrics import roc_auc_score
 
-from learn.data import Normalizer, read_features, read_table
+from learn.data import Normalizer, load_split, read_features, read_table
 from learn.train import checkpoint_inputs, load_model, load_train_config, predict, train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,7 +30,7 @@ def main():
         summary = train(args.data, tmp, cfg, progress=False)
         t_train = time.perf_counter() - t0
         model, ckpt = load_model(Path(tmp) / "model.pt")
-        split = np.load(Path(tmp) / "split.npz")
+        split = load_split(Path(tmp) / "model.pt", ckpt)
         table = read_table(args.data)
         norm = Normalizer.from_state(ckpt["normalizer"])
         inputs = checkpoint_inputs(ckpt)

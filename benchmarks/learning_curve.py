@@ -31,7 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # model_metrics, a sibling study
 
-from learn.data import Normalizer, read_features, read_table
+from learn.data import Normalizer, load_split, read_features, read_table
 from learn.metrics import auc_subset
 from learn.train import checkpoint_inputs, load_model, load_train_config, predict, train
 
@@ -43,7 +43,7 @@ def score(model_path, test_file=None):
     data = test_file or ckpt["dataset_path"]
     t = read_table(data)
     if test_file is None:
-        rows = np.load(Path(model_path).parent / "split.npz")["test"]
+        rows = load_split(model_path, ckpt)["test"]
         pos = np.searchsorted(t.index, rows)
     else:
         pos = np.arange(len(t))

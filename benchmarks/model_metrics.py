@@ -26,7 +26,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from learn.data import Normalizer, read_features, read_table
+from learn.data import Normalizer, load_split, read_features, read_table
 from learn.evaluate import Scored, model_scored
 from learn.metrics import METRIC_KEYS, auc_subset
 from learn.train import checkpoint_inputs, load_model
@@ -44,7 +44,7 @@ def run_inputs(model_path, test_path=None, split="validation") -> dict:
     model, ckpt = load_model(model_path)
     train_path = ckpt["dataset_path"]
     train = read_table(train_path)
-    split_rows = np.load(Path(model_path).parent / "split.npz")
+    split_rows = load_split(model_path, ckpt)
     va = np.searchsorted(train.index, split_rows["validation"])
     inputs = checkpoint_inputs(ckpt, model_path)
     norm = Normalizer.from_state(ckpt["normalizer"])

@@ -23,12 +23,11 @@ phasors; runs that differ only in their start").
 """
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 from sklearn.metrics import roc_auc_score
 
-from learn.data import Normalizer, read_features, read_table
+from learn.data import Normalizer, load_split, read_features, read_table
 from learn.train import checkpoint_inputs, load_model, predict
 
 
@@ -36,7 +35,7 @@ def test_scores(model_path):
     model, ckpt = load_model(model_path)
     data = ckpt["dataset_path"]
     t = read_table(data)
-    rows = np.load(Path(model_path).parent / "split.npz")["test"]
+    rows = load_split(model_path, ckpt)["test"]
     pos = np.searchsorted(t.index, rows)
     x, r = Normalizer.from_state(ckpt["normalizer"]).apply(
         read_features(data, rows, **checkpoint_inputs(ckpt, model_path)), t.rpm[pos])

@@ -14,9 +14,10 @@ is decompressed as a unit anyway.
 
 from __future__ import annotations
 
+import hashlib
+import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-
 from pathlib import Path
 
 import numpy as np
@@ -524,6 +525,48 @@ def split_indices(table: Table, seed: int, fractions=(0.7, 0.15, 0.15), rpm_max_
         parts[1].append(group[n_train:n_train + n_val])
         parts[2].append(group[n_train + n_val:])
     return tuple(np.sort(np.concatenate(p)) for p in parts)
+
+
+SPLIT_PARTS = ("train", "validation", "test")
+
+
+def split_digest(split) -> str:
+    """SHA-256 of a split's file rows (train, validation, test, each as int64 after its size): the
+    checkpoint keeps it, so a split.npz that is not its model's is refused rather than scored."""
+    h = hashlib.sha256()
+    for part in SPLIT_PARTS:
+        rows = np.ascontiguousarray(split[part], np.int64)
+        h.update(part.encode() + np.int64(rows.size).tobytes() + rows.tobytes())
+    return h.hexdigest()
+
+
+def write_split(path, split) -> None:
+    """``split.npz`` written beside and moved into place (a killed run leaves the old one whole)."""
+    path = Path(path)
+    partial = path.with_name(f".{path.name}.partial")
+    with open(partial, "wb") as fh:
+        np.savez(fh, **{part: np.asarray(split[part]) for part in SPLIT_PARTS})
+    os.replace(partial, path)
+
+
+def load_split(model_path, ckpt: dict) -> dict:
+    """The split of the run or ensemble whose checkpoint ``ckpt`` is ``model_path``: the
+    ``split.npz`` beside it, checked against the checkpoint's digest (checkpoints made before the
+    digest existed are read as they are). A training run into the folder of an older one that
+    stopped between writing the two files would otherwise score a model on rows it trained on."""
+    split_file = Path(model_path).parent / "split.npz"
+    if not split_file.is_file():
+        raise InputError(f"{split_file}: the run's split is missing (evaluate a model where `crankcrack train` wrote it)")
+    try:
+        with np.load(split_file, allow_pickle=False) as z:
+            split = {part: z[part] for part in SPLIT_PARTS}
+    except Exception as exc:  # zipfile/numpy raise several types for a foreign file
+        raise InputError(f"{split_file}: not a readable split ({type(exc).__name__})") from None
+    want = ckpt.get("split_sha256")
+    if want is not None and split_digest(split) != want:
+        raise InputError(f"{split_file}: not the split {Path(model_path).name} was trained on (its digest differs "
+                         "from the checkpoint's: a run into this folder stopped between the two files?); train again")
+    return split
 
 
 def thin_webs(table: Table, train: np.ndarray, elements: tuple[int, ...], keep: float, seed: int) -> np.ndarray:

@@ -23,7 +23,6 @@ single run.
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -36,7 +35,8 @@ from simulate.errors import InputError
 from simulate.numerics import numerics_report
 
 from .calibration import conformal_margin, depth_estimates, fit_temperature
-from .data import CRANK_REFERENCED, Normalizer, dataset_hash, model_inputs, read_features, read_table, uses_phases
+from .data import (CRANK_REFERENCED, Normalizer, dataset_hash, load_split, model_inputs, read_features, read_table,
+                   split_digest, uses_phases, write_split)
 from .metrics import alarm_threshold, metric_set
 from .model import CrackNet
 from .train import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, checkpoint_inputs, model_from_checkpoint, predict, read_checkpoint
@@ -161,8 +161,7 @@ def make_ensemble(runs: list[str | Path], out_dir: str | Path, progress: bool = 
         if ckpt.get("kind") == ENSEMBLE_KIND:
             raise InputError(f"runs: {run} is itself an ensemble; name its member runs instead")
         members.append(_member(ckpt, model_path))
-        with np.load(split_path) as s:
-            splits.append({k: s[k] for k in ("train", "validation", "test")})
+        splits.append(load_split(model_path, ckpt))
     first = members[0].ckpt
     for run, m, split in zip(runs[1:], members[1:], splits[1:]):
         for key in SHARED_KEYS:
@@ -211,13 +210,15 @@ def make_ensemble(runs: list[str | Path], out_dir: str | Path, progress: bool = 
                   "temperature": temperature, "depth_interval_margin": margin,
                   "training_rpm": None if np.isnan(rpm_ranges).any()
                   else [float(rpm_ranges[:, 0].min()), float(rpm_ranges[:, 1].max())],
-                  "validation_figures": summary, "numerics": numerics_report()}
+                  "validation_figures": summary, "numerics": numerics_report(),
+                  "split_sha256": split_digest(splits[0])}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    # Written beside and moved into place: a killed run never leaves a model.pt that looks complete.
+    # The split first, model.pt last, each written beside and moved into place: a killed run never
+    # leaves a model.pt that looks complete, nor one beside another run's split (the digest).
+    write_split(out_dir / "split.npz", splits[0])
     tmp = out_dir / "model.pt.tmp"
     torch.save(checkpoint, tmp)
-    shutil.copyfile(runs[0] / "split.npz", out_dir / "split.npz")
     tmp.replace(out_dir / "model.pt")
     say(f"ensemble: done in {time.perf_counter() - started:.0f} s → {out_dir / 'model.pt'}")
     return summary

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -31,7 +32,7 @@ import numpy as np
 from simulate.errors import InputError
 
 from .calibration import depth_estimates
-from .data import Normalizer, dataset_hash, read_features, read_table
+from .data import Normalizer, dataset_hash, load_split, read_features, read_table
 from .ensemble import load_predictor
 from .metrics import METRIC_KEYS, alarm_threshold, auc_subset, metric_set, pod_curve, with_intervals
 from .train import predict
@@ -101,11 +102,8 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     model_path, out_dir = Path(model_path), Path(out_dir)
     predictor = load_predictor(model_path)  # one run, or an ensemble of runs on one split (learn.ensemble)
     ckpt = predictor.ckpt
-    run_dir = model_path.parent
     train_path = Path(ckpt["dataset_path"])
-    split_file = run_dir / "split.npz"
-    if not split_file.is_file():
-        raise InputError(f"{split_file}: the run's split is missing (evaluate a model where `crankcrack train` wrote it)")
+    split = load_split(model_path, ckpt)
     if not train_path.is_file() or dataset_hash(train_path) != ckpt["dataset_sha256"]:
         raise InputError(f"{train_path}: the model's training data is missing or changed since training "
                          "(the baselines are fitted on it)")
@@ -116,7 +114,6 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
         if ckpt.get(key, CHECKPOINT_DEFAULTS.get(key)) != value:
             raise InputError(f"--data {data_path}: its {key} ({value}) differ from the model's ({ckpt.get(key)})")
     out_dir.mkdir(parents=True, exist_ok=True)
-    split = np.load(split_file)
     train_table = read_table(train_path)
     pos_of = {row: i for i, row in enumerate(train_table.index)}
     tr = np.array([pos_of[r] for r in split["train"]])
@@ -211,12 +208,18 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
                         # a90/95 above this is the POD fit extrapolated past every tested crack
                         "deepest_crack": float(t["depth"][t["cracked"]].max())},
                "threshold_channel": test_table.channels[best]}
-    (out_dir / "metrics.json").write_text(json.dumps(_finite(metrics), indent=1))
+    # metrics.json last, written whole: its presence says the folder holds one evaluation, all of it
+    # (an evaluation killed while writing into an older one's folder leaves no metrics.json).
+    final = out_dir / "metrics.json"
+    final.unlink(missing_ok=True)
     write_predictions(out_dir / "predictions.csv", test_table.index[test_pos], t, test_table.web_elements, methods)
     if figures:
         from .figures import write_figures
 
         write_figures(out_dir, methods, t, per_speed, test_table.web_elements)
+    partial = out_dir / ".metrics.json.partial"
+    partial.write_text(json.dumps(_finite(metrics), indent=1))
+    os.replace(partial, final)
     say(f"evaluate: done in {time.perf_counter() - started:.0f} s → {out_dir / 'metrics.json'}")
     return metrics
 

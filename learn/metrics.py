@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.special import expit
 from sklearn.linear_model import LogisticRegression
 from sklearn.metrics import f1_score, roc_auc_score
 
@@ -52,7 +53,7 @@ def pod_curve(depth_cracked, hit, grid=None):
     model = LogisticRegression(C=1e6).fit(x, hit)
     b0, b1 = float(model.intercept_[0]), float(model.coef_[0, 0])
     grid = np.geomspace(0.01, 0.6, 200) if grid is None else grid
-    pod = 1.0 / (1.0 + np.exp(-(b0 + b1 * np.log(grid))))
+    pod = expit(b0 + b1 * np.log(grid))  # the logistic without exp's overflow warning for a steep fit (plots only)
     # ln a90 = (ln 9 − b0)/b1; a flat fit (b1 → 0⁺) puts a90 beyond any float: report +inf then.
     log_a90 = (math.log(9.0) - b0) / b1 if b1 > 0 else math.inf
     a90 = math.exp(log_a90) if log_a90 < 700.0 else math.inf

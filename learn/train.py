@@ -54,7 +54,8 @@ from simulate.tomlread import Table as TomlTable, read_toml
 
 from .calibration import conformal_margin, fit_temperature
 from .data import (PHASE_INPUTS, Normalizer, dataset_hash, lower_snr, model_inputs, read_features, read_spectra,
-                   read_table, rpm_partners, split_indices, thin_webs, transplant_pool, transplant_signatures, uses_phases)
+                   read_table, rpm_partners, split_digest, split_indices, thin_webs, transplant_pool,
+                   transplant_signatures, uses_phases, write_split)
 from .model import CrackNet, ModelConfig, pinball
 
 CHECKPOINT_FORMAT = "crankcrack.model"
@@ -382,12 +383,18 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         # (docs/classifier.md, "Every method past the trained speeds"), so diagnose says so.
         "training_rpm": [float(table.rpm[tr].min()), float(table.rpm[tr].max())],
     }
-    # Written whole or not at all: a run killed inside torch.save leaves no model.pt that looks complete.
+    # The split and the history first, model.pt last, each written whole or not at all: a run
+    # killed on the way leaves no model.pt that looks complete, and a split.npz that is not its
+    # model.pt's (a run into an older run's folder, stopped after the split) is refused by its digest.
+    split = {"train": table.index[tr], "validation": table.index[va], "test": table.index[te]}
+    checkpoint["split_sha256"] = split_digest(split)
+    write_split(out_dir / "split.npz", split)
+    partial = out_dir / ".history.json.partial"
+    partial.write_text(json.dumps(history, indent=1))
+    os.replace(partial, out_dir / "history.json")
     partial = out_dir / ".model.pt.partial"
     torch.save(checkpoint, partial)
     os.replace(partial, out_dir / "model.pt")
-    np.savez(out_dir / "split.npz", train=table.index[tr], validation=table.index[va], test=table.index[te])
-    (out_dir / "history.json").write_text(json.dumps(history, indent=1))
     return {"model": str(out_dir / "model.pt"), "best_epoch": best_epoch, "epochs_run": len(history),
             "val_loss": best_loss, "averaged_epochs": averaged_epochs, "temperature": temperature, "depth_interval_margin": margin,
             "train": int(tr.size), "validation": int(va.size), "test": int(te.size),

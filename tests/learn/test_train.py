@@ -175,6 +175,59 @@ def test_init_seed_keeps_the_split_and_changes_the_weights(run, learnable, tmp_p
         assert exc.value.code == 2
 
 
+def test_a_split_that_is_not_its_models_is_refused_not_scored(learnable, tmp_path, monkeypatch):
+    # A run of another seed into an older run's folder, killed after its split.npz and before its
+    # model.pt: the old model beside the new split would be scored on rows it trained on. The
+    # checkpoint's digest of its split refuses that pair; a run that finishes leaves a valid pair.
+    from learn import train as train_module
+    from learn.data import load_split, split_digest
+    from learn.ensemble import make_ensemble
+
+    out = tmp_path / "run"
+    quick = dataclasses.replace(TINY, epochs=2)
+    train(learnable, out, quick, progress=False)
+    ckpt = torch.load(out / "model.pt", weights_only=True)
+    split = load_split(out / "model.pt", ckpt)
+    assert ckpt["split_sha256"] == split_digest(split)
+    moved = {k: v.copy() for k, v in split.items()}
+    moved["test"], moved["train"] = moved["test"][1:], np.append(moved["train"], moved["test"][0])
+    assert split_digest(moved) != split_digest(split)  # one row moved from test to train
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_module.torch, "save", killed)
+    with pytest.raises(KeyboardInterrupt):
+        train(learnable, out, dataclasses.replace(quick, seed=4), progress=False)
+    monkeypatch.undo()
+    assert not np.array_equal(np.load(out / "split.npz")["test"], split["test"])  # the new split, the old model
+    for refused in (lambda: evaluate(out / "model.pt", learnable, tmp_path / "eval", resamples=5, progress=False),
+                    lambda: make_ensemble([out, out.parent / "other"], tmp_path / "ens", progress=False)):
+        with pytest.raises(InputError, match="split.npz: not the split model.pt was trained on"):
+            refused()
+    assert load_split(out / "model.pt", {})["test"].size  # a checkpoint from before the digest: read as it is
+    train(learnable, out, dataclasses.replace(quick, seed=4), progress=False)  # finished: a pair again
+    evaluate(out / "model.pt", learnable, tmp_path / "eval", resamples=5, progress=False, figures=False)
+
+
+def test_an_evaluation_killed_while_writing_leaves_no_metrics_json(run, learnable, tmp_path, monkeypatch):
+    # metrics.json is written last: killed among the figures, into the folder of an earlier
+    # evaluation, the folder holds no metrics.json that would pass for this evaluation's.
+    from learn import figures
+
+    out = tmp_path / "eval"
+    evaluate(run[0] / "model.pt", learnable, out, resamples=5, progress=False, figures=False)
+    assert json.loads((out / "metrics.json").read_text())["model"]["presence_auc"] is not None
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(figures, "write_figures", killed)
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(run[0] / "model.pt", learnable, out, resamples=5, progress=False)
+    assert not (out / "metrics.json").exists() and (out / "predictions.csv").exists()
+
+
 def test_evaluate_writes_every_metric_with_intervals_and_figures(run, learnable, tmp_path):
     out, _ = run
     m = evaluate(out / "model.pt", learnable, tmp_path, resamples=20, progress=False)
