@@ -436,6 +436,9 @@ def _cmd_simulate(args) -> int:
                                       cutoff_hz=args.cutoff_hz, pair_band=args.pair_band)
     from .runfile import write_run
 
+    diverged = [c for c, a in result.half_orders.items() if not np.all(np.isfinite(a))]
+    if diverged:  # never a run file of NaN lines that looks like a result
+        raise SolverError(f"the response diverged (non-finite {diverged[0]} lines); nothing written to {args.out}")
     engine_file = Path(args.engine) if args.engine else crank.engine_path
     # The input files themselves, verbatim: with the attributes they make the run reproducible.
     write_run(args.out, result, crank.name, eng.name,

@@ -292,6 +292,9 @@ def pin_forces(engine: Engine, crank_radius_m: float, speed_rpm: float,
                peak_angle_deg: float | None = None, motored: bool = False) -> PinForces:
     """F_p, F_r, F_t of one cylinder sampled over 720° (physics.md §6.3); the combustion
     overrides as in :func:`cycle_pressure`."""
+    if not engine.rod_length_m > crank_radius_m:  # λ = r/L < 1, or the rod cannot reach the pin (§6.1)
+        raise InputError(f"engine {engine.name!r}: cylinder.rod_length_mm = {engine.rod_length_m * 1e3:g}: must exceed "
+                         f"the crankshaft's crank radius ({crank_radius_m * 1e3:g} mm)")
     omega = speed_rpm * 2.0 * math.pi / 60.0
     psi, inertia, cos_sum, sin_sum, cos_beta = _cycle_kinematics(
         crank_radius_m, engine.rod_length_m, engine.reciprocating_mass_kg, omega, samples)

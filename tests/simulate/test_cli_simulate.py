@@ -140,6 +140,26 @@ def test_simulate_cutoff_below_the_first_flexible_mode_is_refused(tmp_path, caps
     assert not out.exists()
 
 
+def test_simulate_writes_no_run_file_of_a_diverged_response(tmp_path, capsys, monkeypatch):
+    # Whatever makes a solver diverge, a run file of NaN lines must not pass for a result.
+    import dataclasses
+
+    from simulate import cli
+
+    real = cli.run_simulate
+
+    def diverged(*args, **kwargs):
+        result, crank, eng = real(*args, **kwargs)
+        lines = dict(result.half_orders, axial=np.full_like(result.half_orders["axial"], np.nan))
+        return dataclasses.replace(result, half_orders=lines), crank, eng
+
+    monkeypatch.setattr(cli, "run_simulate", diverged)
+    out = tmp_path / "x.h5"
+    assert main(["simulate", "--crankshaft", PAPER, "--rpm", "1500", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "diverged (non-finite axial lines)" in err and err.count("\n") == 1 and not out.exists()
+
+
 def test_simulate_without_engine_file(tmp_path, capsys):
     text = Path(PAPER).read_text().replace('engine = "../engines/paper_engine.toml"', "")
     path = tmp_path / "noengine.toml"

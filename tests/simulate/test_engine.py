@@ -205,3 +205,17 @@ def test_engine_file_errors(tmp_path):
 def test_unreachable_peak_pressure_is_an_input_error(engine):
     with pytest.raises(InputError, match="motored peak"):
         calibrate_combustion(engine, R, 1.0e6)
+
+
+def test_a_rod_no_longer_than_the_crank_radius_is_an_input_error(engine):
+    # λ = r/L ≥ 1: the rod cannot reach the pin near ±90° and every kinematic quantity is NaN
+    # there (sqrt(1 − λ² sin² θ) of a negative number); refused before any load is made.
+    import dataclasses
+
+    theta = np.linspace(0.0, 2.0 * math.pi, 721)
+    with np.errstate(invalid="ignore"):
+        assert np.isnan(piston_position(theta, R, 0.9 * R)).any()  # what would otherwise reach the loads
+    for length in (R, 0.9 * R):
+        with pytest.raises(InputError, match=r"cylinder.rod_length_mm = .*must exceed the crankshaft's crank radius \(46.5 mm\)"):
+            pin_forces(dataclasses.replace(engine, rod_length_m=length), R, 1500.0)
+    assert np.all(np.isfinite(pin_forces(dataclasses.replace(engine, rod_length_m=1.01 * R), R, 1500.0).tangential_n))
