@@ -207,7 +207,9 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
                         "cracked": int(t["cracked"].sum()), "same_file_test_split": same_file,
                         # a90/95 above this is the POD fit extrapolated past every tested crack
                         "deepest_crack": float(t["depth"][t["cracked"]].max())},
-               "threshold_channel": test_table.channels[best]}
+               "threshold_channel": test_table.channels[best],
+               # which checkpoint these figures are of (`crankcrack report` refuses another one beside them)
+               "scored_model": {"file": str(model_path.resolve()), "sha256": file_sha256(model_path)}}
     # metrics.json last, written whole: its presence says the folder holds one evaluation, all of it
     # (an evaluation killed while writing into an older one's folder leaves no metrics.json).
     final = out_dir / "metrics.json"
@@ -222,6 +224,17 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     os.replace(partial, final)
     say(f"evaluate: done in {time.perf_counter() - started:.0f} s → {out_dir / 'metrics.json'}")
     return metrics
+
+
+def file_sha256(path) -> str:
+    """SHA-256 of a file's bytes (a checkpoint: a few MB)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 PREDICTION_COLUMNS = ("row", "crack_present", "depth_ratio", "web_element", "rpm_measured", "snr_db",

@@ -107,6 +107,11 @@ def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, pr
     notebook = NOTEBOOKS.get(kind_or_path, Path(kind_or_path))
     if not notebook.is_file():
         raise InputError(f"notebook {notebook}: not found (run from a crankcrack checkout, or pass --notebook)")
+    try:
+        nbformat.read(str(notebook), as_version=4)
+    except Exception as exc:  # nbformat raises its own types, json's and OSError for a foreign file
+        reason = " ".join(str(exc).split())[:120]
+        raise InputError(f"notebook {notebook}: not a readable Jupyter notebook ({type(exc).__name__}: {reason})") from None
     html_out = Path(html_out)
     html_out.parent.mkdir(parents=True, exist_ok=True)
     executed = html_out.with_suffix(".ipynb")

@@ -844,7 +844,15 @@ def _cmd_report(args) -> int:
             raise InputError(f"--model {model}: no such file (a `crankcrack train` RUN_DIR/model.pt)")
         if not (eval_dir / "metrics.json").is_file():
             raise InputError(f"--eval {eval_dir}: no metrics.json there (run `crankcrack evaluate --out {eval_dir}` first)")
-        test = args.data or json.loads((eval_dir / "metrics.json").read_text())["test"]["file"]
+        metrics = json.loads((eval_dir / "metrics.json").read_text())
+        scored = metrics.get("scored_model")  # absent in evaluations made before it was recorded
+        if scored is not None:
+            from learn.evaluate import file_sha256
+
+            if file_sha256(model) != scored["sha256"]:
+                raise InputError(f"--eval {eval_dir}: its metrics are of another model ({scored['file']}), "
+                                 f"not --model {model}")
+        test = args.data or metrics["test"]["file"]
         if not Path(test).is_file():
             raise InputError(f"--data {test}: no such file (the test data that {eval_dir} scored)")
         params = {"model_path": model, "eval_dir": eval_dir, "test_data": Path(test)}

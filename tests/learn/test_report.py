@@ -87,6 +87,20 @@ def test_model_report_executes_on_an_ensemble(tiny_run, learnable, tmp_path, cap
     assert "An ensemble of 2 runs" in text and str(other.resolve()) in text and "gradient_boosting" in text
 
 
+def test_a_report_of_one_model_beside_another_models_evaluation_is_refused(evaluated, learnable, tmp_path, capsys):
+    # metrics.json records the checkpoint it scored: a page must not show one model's training
+    # beside another's figures.
+    model, eval_dir = evaluated
+    assert json.loads((eval_dir / "metrics.json").read_text())["scored_model"]["file"] == str(model.resolve())
+    other = tmp_path / "other"
+    train(learnable, other, dataclasses.replace(TINY, epochs=2, init_seed=5), progress=False)
+    html = tmp_path / "r.html"
+    assert main(["report", "model", "--model", str(other / "model.pt"), "--eval", str(eval_dir), "--out", str(html),
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "its metrics are of another model" in err and "\n" not in err and not html.exists()
+
+
 def test_a_failing_cell_is_one_error_naming_the_cell_and_leaves_no_html(tmp_path):
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell("x = 1", metadata={"tags": ["parameters"]}),
@@ -108,6 +122,8 @@ def test_a_failing_cell_is_one_error_naming_the_cell_and_leaves_no_html(tmp_path
      "--dataset nope.h5: no such file"),
     (["report", "physics", "--notebook", "nothere.ipynb", "--reuse-inputs", "--inputs", "INPUTS", "--out", "r.html"],
      "notebook nothere.ipynb: not found"),
+    (["report", "physics", "--notebook", "INPUTS/table3.json", "--reuse-inputs", "--inputs", "INPUTS", "--out", "r.html"],
+     "notebook INPUTS/table3.json: not a readable Jupyter notebook"),
 ])
 def test_report_bad_input_is_one_line_exit_2(argv, message, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
