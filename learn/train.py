@@ -101,6 +101,11 @@ class TrainConfig:
     phase_inputs: str = "crank_angle"  # none | cross_channel | crank_angle | phasor: the lines' phases as inputs (learn.data.phase_rows; a --store-phases file)
 
 
+# Far above any network studied (the shipped one: width 32, hidden 128, bottleneck 8), and below
+# the sizes whose weights alone exceed a laptop's memory (width 100,000 asks for 400 GB).
+NETWORK_SIZE_LIMITS = {"width": 1024, "hidden": 16384, "bottleneck": 1024}
+
+
 def load_train_config(path, **overrides) -> TrainConfig:
     """A [train] TOML (every key optional, typos refused); CLI overrides win."""
     values = {}
@@ -108,7 +113,8 @@ def load_train_config(path, **overrides) -> TrainConfig:
         t = TomlTable(read_toml(path, "training config"), "", str(path))
         d = TrainConfig()
         for key in ("epochs", "batch_size", "patience", "seed", "width", "hidden", "threads", "bottleneck", "average_last"):
-            values[key] = t.integer(key, getattr(d, key), minimum=0 if key in ("seed", "bottleneck", "average_last") else 1)
+            values[key] = t.integer(key, getattr(d, key), minimum=0 if key in ("seed", "bottleneck", "average_last") else 1,
+                                    maximum=NETWORK_SIZE_LIMITS.get(key))
         for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout",
                     "weight_speed_adversary", "noise_augmentation", "signature_transplant", "transplant_rpm_tolerance"):
             values[key] = t.number(key, getattr(d, key), minimum=0.0)

@@ -76,12 +76,14 @@ class Table:
         value = self.raw(key, default, "a number")
         return _check_number(self, key, value, positive, minimum, maximum)
 
-    def integer(self, key: str, default: Any = ..., minimum: int = 1) -> int:
+    def integer(self, key: str, default: Any = ..., minimum: int = 1, maximum: int | None = None) -> int:
         value = self.raw(key, default, "an integer")
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(key, "must be an integer")
         if value < minimum:
             raise self.fail(key, f"must be ≥ {minimum}")
+        if maximum is not None and value > maximum:
+            raise self.fail(key, f"must be ≤ {maximum}")
         return value
 
     def numbers(self, key: str, count: int, default: Any = ..., positive: bool = False,

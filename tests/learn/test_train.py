@@ -323,6 +323,9 @@ def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
     bad_cfg.write_text("epoch = 3\n")
     assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(bad_cfg)]) == 2
     assert "epoch" in capsys.readouterr().err
+    bad_cfg.write_text("width = 100000\n")  # 400 GB of weights: refused before torch tries to allocate them
+    assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(bad_cfg)]) == 2
+    assert "width = 100000: must be ≤ 1024" in capsys.readouterr().err
 
 
 def test_shipped_training_configs_load():
