@@ -109,7 +109,7 @@ def run_modes(crankshaft: str | Path, supports: str | None = None, count: int = 
     """
     from .crankshaft import load_crankshaft
     from .mesh import build_mesh
-    from .modal import modal_analysis
+    from .modal import SPARSE_ABOVE_DOF, modal_analysis
 
     crank = load_crankshaft(crankshaft)
     supports = _supports_for(crank, supports, crankshaft)
@@ -118,6 +118,9 @@ def run_modes(crankshaft: str | Path, supports: str | None = None, count: int = 
                          "use one or the other")
     mesh = build_mesh(crank, refine)
     model = _open_crack_model(mesh, supports, crack)
+    if model.n_dof > SPARSE_ABOVE_DOF and count + 8 >= model.n_dof:
+        raise InputError(f"--count {count}: a model of {model.n_dof} dof (above {SPARSE_ABOVE_DOF}, so solved sparse) "
+                         f"gives at most {model.n_dof - 9} elastic modes")
     result = modal_analysis(model, count)
     out = {
         "crankshaft": crank.name,
@@ -209,6 +212,8 @@ def _cmd_modes(args) -> int:
         print(json.dumps(out))
     else:
         _print_modes(out)
+    if len(out["modes"]) < args.count:  # stderr, so that --json stays one object
+        print(f"note: the model has only {len(out['modes'])} elastic modes ({args.count} asked for)", file=sys.stderr)
     return 0
 
 
@@ -342,6 +347,9 @@ def run_simulate(crankshaft: str | Path, rpm: float, crack=None, harmonics: int 
         raise InputError("--pair-band: only the fast solver locates switches on a grid (--solver fast)")
     if pair_band is not None and not (np.isfinite(pair_band) and 0.0 <= pair_band <= 1.0):
         raise InputError(f"--pair-band {pair_band:g}: must lie in [0, 1] (a fraction of max|g|; 0: off)")
+    if harmonics is not None and harmonics > band_half_orders:
+        raise InputError(f"--harmonics {harmonics}: must be ≤ the {band_half_orders} half-orders of the band "
+                         "('all' loads them all)")
     if discard is None:
         discard = min(6, cycles - 2)
     settings = SolverSettings(max_time_step_s=time_step_s or 5e-6, cycles=cycles, discard_cycles=discard)

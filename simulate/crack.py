@@ -30,6 +30,10 @@ FX, FY, FZ, MX, MY, MZ = range(6)
 # ----------------------------------------------------------------------------- options
 
 
+INTACT_NEEDS_C0_SHEAR = ("its C0 drops the shear term (paper Eq. 9), so K_ec(0) is stiffer than the web's "
+                         "Timoshenko element and the open web indefinite; use closed_element = 'paper'")
+
+
 @dataclass(frozen=True)
 class CrackModelOptions:
     """Choices of physics.md §9 that the crack element depends on (defaults first, paper second).
@@ -91,6 +95,12 @@ class CrackModelOptions:
                 raise ValueError(f"crack option {name} = {getattr(self, name)!r}: must be one of {allowed}")
         if not 0.0 <= self.angle_deg < 90.0:
             raise ValueError(f"crack option angle_deg = {self.angle_deg}: must be in [0, 90)")
+        if self.closed_element == "intact" and not self.c0_shear:
+            # "intact" adds K_ec(a) − K_ec(0) to the web's Timoshenko element, which is the cracked
+            # element only if K_ec(0) is that element (D10: C0 with 1/(kGA)). The paper's Eq. 9 C0
+            # drops the shear term, so its K_ec(0) is stiffer in shear than the web and the open
+            # state comes out indefinite (eigenvalues to −4e12 s⁻² on the paper's crankshaft).
+            raise ValueError(f"crack option closed_element = 'intact' needs c0_shear = True: {INTACT_NEEDS_C0_SHEAR}")
         for name, plain in (("strip_inplane", "handbook"), ("strip_rotation", "free"), ("strip_torsion", "strip")):
             if getattr(self, name) != plain and self.tractions != "exact":
                 raise ValueError(f"crack option {name} = {getattr(self, name)!r}: needs tractions='exact'")
@@ -123,8 +133,12 @@ CRACK_MODELS = {"default": CALIBRATED, "exact": EXACT, "restrained": RESTRAINED,
 
 def crack_model_options(name: str, closed_element: str | None = None) -> CrackModelOptions:
     """CRACK_MODELS[name], its closed_element replaced where one is given ("paper" | "intact")."""
+    from .errors import InputError
+
     options = CRACK_MODELS[name]
     if closed_element is not None and closed_element != options.closed_element:
+        if closed_element == "intact" and not options.c0_shear:
+            raise InputError(f"crack model {name!r} cannot keep the intact web element: {INTACT_NEEDS_C0_SHEAR}")
         options = replace(options, closed_element=closed_element)
     return options
 

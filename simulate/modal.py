@@ -42,17 +42,69 @@ class ModalResult:
         return np.array([m.frequency_hz for m in self.modes])
 
 
-def generalized_eigen(stiffness, mass, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest ``count`` eigenpairs of K φ = λ M φ, M-orthonormal.
+SPARSE_ABOVE_DOF = 2000  # dense LAPACK up to here (every shipped model: 456 dof; 1,824 at --refine 4)
 
-    Dense LAPACK on the assembled matrices: for a few hundred to a few thousand dofs it is
-    faster and more robust than shift-invert Lanczos, and K may be singular (free–free).
+
+def generalized_eigen(stiffness, mass, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest ``count`` eigenpairs of K φ = λ M φ, M-orthonormal, ascending.
+
+    Dense LAPACK on the assembled matrices: for a few hundred dofs it is as fast as anything and
+    the most robust, and K may be singular (free–free). Above ``SPARSE_ABOVE_DOF`` (a mesh refined
+    for a convergence study) dense matrices cost 14 s at 3,654 dof and would not fit in memory at
+    all at --refine 500 (387 GiB): shift-invert Lanczos on the sparse matrices then
+    (:func:`sparse_lowest_modes`).
     """
+    n = stiffness.shape[0]
+    if n > SPARSE_ABOVE_DOF and sp.issparse(stiffness) and sp.issparse(mass):
+        if count >= n - 1:
+            from .errors import InputError
+
+            raise InputError(f"{count} modes of a {n}-dof model: more than a sparse eigensolution finds "
+                             f"(at most {n - 2}); ask for fewer")
+        return sparse_lowest_modes(stiffness, mass, count)
     k = stiffness.toarray() if sp.issparse(stiffness) else np.asarray(stiffness)
     m = mass.toarray() if sp.issparse(mass) else np.asarray(mass)
-    n = k.shape[0]
     top = min(count, n) - 1
     values, vectors = sla.eigh(k, m, subset_by_index=[0, top], driver="gvx")
+    return values, vectors
+
+
+SPARSE_RESIDUAL_LIMIT = 1e-6  # ‖Kφ − λMφ‖ / (λ_top ‖Mφ‖) of every pair returned
+
+
+def sparse_lowest_modes(stiffness, mass, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest ``count`` eigenpairs of sparse (K, M) by shift-invert Lanczos (ARPACK), M-orthonormal.
+
+    Any shift σ < 0 finds the lowest modes first (λ ≥ 0, so |λ − σ| grows with λ) and keeps
+    K − σM regular when K is singular (free–free). Its accuracy is not free: with σ near 0 the
+    rigid-body modes dominate (K − σM)⁻¹ and the elastic modes come out with residuals of 1e-4
+    to 1e-2 (the paper's crankshaft free–free at --refine 8 to 40). So a first pass at
+    σ = −(2π · 1 Hz)² estimates the first elastic eigenvalue λ₁, and the second shifts to
+    σ = −λ₁, where the rigid and the first elastic modes weigh alike (residuals ~1e-9).
+    """
+    from scipy.sparse.linalg import eigsh
+
+    from .errors import SolverError
+
+    k, m = sp.csc_matrix(stiffness), sp.csc_matrix(mass)
+    rigid = (2.0 * math.pi * RIGID_THRESHOLD_HZ) ** 2
+    shift = -rigid
+    for _ in range(2):
+        values, vectors = eigsh(k, k=count, M=m, sigma=shift, which="LM")
+        elastic = values[values > rigid]
+        if elastic.size == 0:
+            break
+        shift = -float(elastic.min())
+    order = np.argsort(values)
+    values, vectors = values[order], vectors[:, order]
+    m_phi = m @ vectors
+    vectors = vectors / np.sqrt(np.einsum("ij,ij->j", vectors, m_phi))  # φᵀMφ = 1, as LAPACK returns them
+    m_phi = m @ vectors
+    residual = np.linalg.norm(k @ vectors - m_phi * values, axis=0) / (
+        max(abs(values[-1]), rigid) * np.linalg.norm(m_phi, axis=0))
+    if residual.max() > SPARSE_RESIDUAL_LIMIT:
+        raise SolverError(f"sparse eigensolution of {k.shape[0]} dof: residual {residual.max():.1e} "
+                          f"above {SPARSE_RESIDUAL_LIMIT:g}")
     return values, vectors
 
 

@@ -159,6 +159,11 @@ def load_config(path: str | Path) -> DatasetConfig:
     crack = top.table("crack")
     crack_model = crack.text("model", "default", choices=tuple(CRACK_MODELS))
     closed_element = crack.text("closed_element", "paper", choices=("paper", "intact"))
+    try:  # a pair the crack element cannot make (simulate/crack.py), refused before any sample
+        crack_model_options(crack_model, closed_element)
+    except InputError as exc:
+        raise crack.fail("closed_element", f"cannot go with crack.model = {crack_model!r}: "
+                                           f"{str(exc).split(': ', 1)[1]}") from None
     web_value = crack.raw("webs", "pin_side", "'pin_side', 'journal_side', 'all' or a list of elements")
     if isinstance(web_value, str):
         if web_value not in WEB_SETS:

@@ -34,6 +34,27 @@ def test_json_bearings_has_two_rigid_modes(capsys):
     assert out["rigid_body_modes"] == 2 and len(out["modes"]) == 10
 
 
+def test_a_fine_refinement_is_solved_sparse_and_converges(capsys):
+    # --refine 40: 18,246 dof, whose dense matrices (2.7 GB each) the sparse eigensolution never
+    # forms; the first eight frequencies stay within the 0.5% of test_modal's convergence check.
+    coarse = run_json(capsys, "--supports", "free", "--count", "8")
+    fine = run_json(capsys, "--supports", "free", "--count", "8", "--refine", "40")
+    assert fine["n_dof"] == 6 * (2 * 38 * 40 + 1) and fine["rigid_body_modes"] == 6
+    for a, b in zip(coarse["modes"], fine["modes"]):
+        assert (a["plane"], a["kind"]) == (b["plane"], b["kind"])
+        assert b["frequency_hz"] == pytest.approx(a["frequency_hz"], rel=5e-3)
+
+
+def test_more_modes_than_the_model_has(capsys):
+    assert main(["modes", "--crankshaft", PAPER, "--json", "--count", "1000"]) == 0  # dense: all 460, and a note
+    captured = capsys.readouterr()
+    assert len(json.loads(captured.out)["modes"]) == 460
+    assert "only 460 elastic modes (1000 asked for)" in captured.err
+    assert main(["modes", "--crankshaft", PAPER, "--count", "5000", "--refine", "5"]) == 2  # sparse: refused
+    err = capsys.readouterr().err.strip()
+    assert "--count 5000" in err and "at most 2277 elastic modes" in err and "\n" not in err
+
+
 def test_compare_paper_figures(capsys):
     out = run_json(capsys, "--supports", "free", "--compare-paper")
     table = out["paper_table3"]

@@ -172,6 +172,32 @@ def test_timoshenko3_web_element_condenses_to_the_exact_two_node_element():
         assert np.max(np.abs(condensed - k2)) < 1e-12 * np.max(np.abs(k2))
 
 
+def test_the_intact_web_refuses_the_papers_shear_free_c0():
+    # Why "intact" needs c0_shear: the paper's Eq. 9 C0 (no 1/(kGA)) makes K_ec(0) stiffer than
+    # the 3-node web's condensation (the exact Timoshenko element, above), so intact + [K_ec(a) −
+    # K_ec(0)] loses more stiffness than the web has: K_cond − K_ec(0) is indefinite, not ≥ 0.
+    from simulate.cli import main
+    from simulate.crack import CRACK_MODELS, cracked_element_stiffness, crack_model_options
+    from simulate.crankshaft import Material
+    from simulate.elements import timoshenko3_stiffness
+    from simulate.sections import rectangle_section
+
+    mat = Material()
+    props = rectangle_section(0.070, 0.041, mat.poisson_ratio)
+    k3 = timoshenko3_stiffness(0.0195, props, mat.youngs_modulus_pa, mat.shear_modulus_pa)
+    ends, mid = np.r_[0:6, 12:18], np.arange(6, 12)
+    condensed = k3[np.ix_(ends, ends)] - k3[np.ix_(ends, mid)] @ np.linalg.solve(k3[np.ix_(mid, mid)], k3[np.ix_(mid, ends)])
+    shear_free = cracked_element_stiffness(0.0195, 0.070, 0.041, 0.0, mat, "i", -1, 1, CRACK_MODELS["paper"])
+    assert np.linalg.eigvalsh(condensed - shear_free).min() < -1e-3 * np.abs(condensed).max()
+    with pytest.raises(ValueError, match="needs c0_shear = True"):
+        dataclasses.replace(CRACK_MODELS["paper"], closed_element="intact")
+    with pytest.raises(InputError, match="crack model 'paper' cannot keep the intact web element"):
+        crack_model_options("paper", "intact")
+    for command in (["modes"], ["simulate", "--rpm", "1500", "--out", "unused.h5"]):
+        assert main([*command, "--crankshaft", str(DATA / "paper_4cyl.toml"), "--crack", "16:0.2",
+                     "--crack-model", "paper", "--closed-element", "intact"]) == 2
+
+
 @pytest.mark.parametrize("element", [5, 16, 25, 34])
 def test_intact_closed_state_is_exactly_the_uncracked_crankshaft(mesh, element):
     base = assemble(mesh, "bearings")

@@ -9,7 +9,7 @@ import pytest
 from simulate.assembly import assemble
 from simulate.crankshaft import load_crankshaft, parse_crankshaft
 from simulate.mesh import build_mesh
-from simulate.modal import modal_analysis
+from simulate.modal import SPARSE_ABOVE_DOF, generalized_eigen, modal_analysis, sparse_lowest_modes
 from simulate.paper import TABLE3
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "crankshafts"
@@ -37,9 +37,12 @@ def straight_shaft(length_mm=1000.0, diameter_mm=20.0, elements=20):
     })
 
 
-def test_free_straight_shaft_against_closed_forms():
-    crank = straight_shaft()
-    result = modal_analysis(assemble(build_mesh(crank), "free"), 20)  # 7 bending pairs below axial
+@pytest.mark.parametrize("elements", [20, 400])  # 246 dof: dense LAPACK; 4,806 dof: sparse Lanczos
+def test_free_straight_shaft_against_closed_forms(elements):
+    crank = straight_shaft(elements=elements)
+    model = assemble(build_mesh(crank), "free")
+    assert (model.n_dof > SPARSE_ABOVE_DOF) == (elements == 400)
+    result = modal_analysis(model, 20)  # 7 bending pairs below axial
     assert result.rigid_body_modes == 6
     e, g, rho, length, d = 2.1e11, 2.1e11 / 2.6, 7850.0, 1.0, 0.02
     axial = 1 / (2 * length) * math.sqrt(e / rho)
@@ -104,7 +107,24 @@ def test_t4_4_supported_closed_regression():
 
 
 @pytest.mark.parametrize("supports", ["free", "bearings"])
-@pytest.mark.parametrize("refine", [2, 4])
+def test_sparse_eigensolution_equals_the_dense_one(supports):
+    # The fast path (shift-invert Lanczos, used above SPARSE_ABOVE_DOF) against dense LAPACK on the
+    # same refined model, rigid-body modes included; M-orthonormal like LAPACK's.
+    model = assemble(build_mesh(load_crankshaft(PAPER), 3), supports)
+    assert model.n_dof < SPARSE_ABOVE_DOF  # so generalized_eigen is the dense reference here
+    lam_d, phi_d = generalized_eigen(model.stiffness, model.mass, 30)
+    lam_s, phi_s = sparse_lowest_modes(model.stiffness, model.mass, 30)
+    rigid = lam_d < (2 * math.pi) ** 2
+    assert rigid.sum() == (6 if supports == "free" else 2) and np.array_equal(rigid, lam_s < (2 * math.pi) ** 2)
+    np.testing.assert_allclose(lam_s[~rigid], lam_d[~rigid], rtol=1e-8)
+    assert np.allclose(phi_s.T @ (model.mass @ phi_s), np.eye(30), atol=1e-10)
+    # Each elastic mode is the same vector up to its sign (the lowest 30 are all simple here).
+    overlap = np.abs(np.einsum("ij,ij->j", phi_s, model.mass @ phi_d))[~rigid]
+    assert np.all(overlap > 1 - 1e-8)
+
+
+@pytest.mark.parametrize("supports", ["free", "bearings"])
+@pytest.mark.parametrize("refine", [2, 4, 16])  # 16: 7,302 dof, the sparse path
 def test_mesh_refinement_changes_first_8_frequencies_by_less_than_half_percent(supports, refine):
     coarse = paper_modes(supports).frequencies_hz
     fine = paper_modes(supports, refine=refine).frequencies_hz

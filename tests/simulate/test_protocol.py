@@ -119,6 +119,8 @@ def test_pin_and_journal_side_webs():
     ("webs = [16, 23]", "webs = [16, 17]", "crack.webs"),
     ("webs = [16, 23]", 'webs = "pin"', "crack.webs"),
     ("webs = [16, 23]", 'webs = [16, 23]\nclosed_element = "intakt"', "crack.closed_element"),
+    ("webs = [16, 23]", 'webs = [16, 23]\nmodel = "paper"\nclosed_element = "intact"',
+     "crack.closed_element = 'intact': cannot go with crack.model = 'paper'"),
     ("rpm = [1200.0, 2400.0]", "rpm = [-100.0, 2400.0]", "operating.rpm"),
     ("rpm = [1200.0, 2400.0]", 'rpm = [1200.0, "fast"]', "operating.rpm"),
     ('harmonics = "all"', "harmonics = 100", "must be ≤ spectra.half_orders = 80"),
