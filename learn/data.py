@@ -57,13 +57,36 @@ def read_table(path) -> Table:
         ok = np.flatnonzero(read(f, "meta/status") == OK)
         channels = tuple(c.decode() if isinstance(c, bytes) else str(c) for c in read(f, "axes/channel"))
         max_hz, min_lines = _band(f.attrs["config_toml"])
-        return Table(
+        table = Table(
             path=str(path), index=ok, cracked=read(f, "labels/crack_present")[ok] == 1,
             depth=read(f, "labels/depth_ratio")[ok], web=read(f, "labels/web_index")[ok].astype(np.int64),
             rpm=read(f, "params/rpm_measured")[ok], rpm_true=read(f, "params/rpm")[ok],
             snr_db=read(f, "params/snr_db")[ok], channels=channels,
             web_elements=tuple(int(w) for w in f.attrs["web_elements"]), half_orders=f["spectra"].shape[2],
             schema_version=int(f.attrs["schema_version"]), band_max_hz=max_hz, band_min_lines=min_lines)
+        present = read(f, "labels/crack_present")[ok]
+    _check_labels(table, present)
+    return table
+
+
+def _check_labels(t: Table, present: np.ndarray) -> None:
+    """Refuse labels and speeds the generator cannot write (a file edited by something else):
+    one line naming the field and the first sample, as for its lines (:class:`_LineCheck`)."""
+    with np.errstate(invalid="ignore"):
+        checks = (
+            ("labels/crack_present", ~np.isin(present, (0, 1)), present, "0 or 1"),
+            ("labels/depth_ratio", ~((t.depth >= 0) & (t.depth < 1) & (t.cracked | (t.depth == 0))), t.depth,
+             "in [0, 1), 0 for a healthy sample"),
+            ("labels/web_index", np.where(t.cracked, (t.web < 0) | (t.web >= len(t.web_elements)), t.web != -1), t.web,
+             f"0..{len(t.web_elements) - 1} for a cracked sample, -1 for a healthy one"),
+            ("params/rpm", ~(np.isfinite(t.rpm_true) & (t.rpm_true > 0)), t.rpm_true, "a finite speed > 0"),
+            ("params/rpm_measured", ~(np.isfinite(t.rpm) & (t.rpm > 0)), t.rpm, "a finite speed > 0"),
+        )
+    for name, bad, values, allowed in checks:
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputError(f"{t.path}: {name} of sample {int(t.index[i])} is {float(values[i]):g}: the generator "
+                             f"writes {allowed} (a corrupted file)")
 
 
 def _band(config_toml: str) -> tuple[float | None, int]:

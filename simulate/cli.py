@@ -28,7 +28,8 @@ CRACK_MODEL_HELP = ("crack flexibility: 'exact' = the strip model with exact tor
                     "'paper' = §3.3 with the paper-literal options D6, D7, D10")
 CLOSED_ELEMENT_HELP = ("how the cracked web enters the mesh: 'paper' = the paper's 2-node element (D11: EB mass, "
                        "no rotary inertia, mid node dropped), 'intact' = the web's own 3-node element plus the "
-                       "crack's stiffness change, so a closed crack is exactly the uncracked crankshaft")
+                       "crack's stiffness change, so a closed crack is exactly the uncracked crankshaft "
+                       "(not with --crack-model paper, whose shear-free C0 would make the open web indefinite)")
 
 
 class _Parser(argparse.ArgumentParser):

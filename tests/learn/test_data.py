@@ -1,4 +1,6 @@
-"""Model inputs (learn/data.py): the fixed-Hz view of the half-order lines against closed forms."""
+"""Model inputs and dataset reading (learn/data.py): the fixed-Hz view against closed forms, blocks, corrupted files."""
+
+import re
 
 import numpy as np
 import pytest
@@ -335,3 +337,29 @@ def test_a_line_the_generator_cannot_write_is_refused_by_every_reader(learnable,
     with pytest.raises(InputError, match=where):
         items[7]
     assert read_features(learnable, table.index).shape[0] == len(table)
+
+
+@pytest.mark.parametrize("field, value, cracked, message", [
+    ("params/rpm_measured", np.nan, None, "params/rpm_measured of sample {row} is nan: the generator writes a finite speed > 0"),
+    ("params/rpm", -5.0, None, "params/rpm of sample {row} is -5"),
+    ("labels/depth_ratio", 1.5, True, "labels/depth_ratio of sample {row} is 1.5"),
+    ("labels/depth_ratio", 0.1, False, "labels/depth_ratio of sample {row} is 0.1: the generator writes in [0, 1), 0 for a healthy"),
+    ("labels/web_index", 9, True, "labels/web_index of sample {row} is 9"),
+    ("labels/crack_present", 2, None, "labels/crack_present of sample {row} is 2"),
+])
+def test_labels_the_generator_cannot_write_are_refused(learnable, tmp_path, field, value, cracked, message):
+    import shutil
+
+    import h5py
+
+    from learn.data import read_table
+
+    bad = tmp_path / "bad.h5"
+    shutil.copy(learnable, bad)
+    table = read_table(bad)
+    pick = np.flatnonzero(table.cracked if cracked is None or cracked else ~table.cracked)[0]
+    row = int(table.index[pick])
+    with h5py.File(bad, "r+") as f:
+        f[field][row] = value
+    with pytest.raises(InputError, match=re.escape(message.format(row=row))):
+        read_table(bad)
