@@ -69,7 +69,10 @@ def generalized_eigen(stiffness, mass, count: int) -> tuple[np.ndarray, np.ndarr
     return values, vectors
 
 
-SPARSE_RESIDUAL_LIMIT = 1e-6  # ‖Kφ − λMφ‖ / (λ_top ‖Mφ‖) of every pair returned
+# ‖Kφ − λMφ‖ / (λ_top ‖Mφ‖) of every pair returned: the paper's crankshaft and a 4,806-dof shaft
+# come out at 1e-9 to 1.4e-6 (the modes nearest λ_top, far from the shift, are the least exact;
+# an eigenvalue's error is of the order of the residual squared), a shift near zero at 1e-4 to 1e-2.
+SPARSE_RESIDUAL_LIMIT = 1e-5
 
 
 def sparse_lowest_modes(stiffness, mass, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -89,8 +92,10 @@ def sparse_lowest_modes(stiffness, mass, count: int) -> tuple[np.ndarray, np.nda
     k, m = sp.csc_matrix(stiffness), sp.csc_matrix(mass)
     rigid = (2.0 * math.pi * RIGID_THRESHOLD_HZ) ** 2
     shift = -rigid
+    # ARPACK starts from a random vector unless given one: a fixed start, so a run repeats itself.
+    start = np.random.default_rng(0).standard_normal(k.shape[0])
     for _ in range(2):
-        values, vectors = eigsh(k, k=count, M=m, sigma=shift, which="LM")
+        values, vectors = eigsh(k, k=count, M=m, sigma=shift, which="LM", v0=start)
         elastic = values[values > rigid]
         if elastic.size == 0:
             break

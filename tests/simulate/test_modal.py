@@ -121,6 +121,8 @@ def test_sparse_eigensolution_equals_the_dense_one(supports):
     # Each elastic mode is the same vector up to its sign (the lowest 30 are all simple here).
     overlap = np.abs(np.einsum("ij,ij->j", phi_s, model.mass @ phi_d))[~rigid]
     assert np.all(overlap > 1 - 1e-8)
+    again = sparse_lowest_modes(model.stiffness, model.mass, 30)  # a fixed Lanczos start: the same bits
+    assert np.array_equal(again[0], lam_s) and np.array_equal(again[1], phi_s)
 
 
 @pytest.mark.parametrize("supports", ["free", "bearings"])
