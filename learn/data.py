@@ -15,7 +15,6 @@ is decompressed as a unit anyway.
 from __future__ import annotations
 
 import hashlib
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from simulate.atomic import written_whole
 from simulate.dataset import OK, dataset_hash, open_dataset, read  # noqa: F401  (dataset_hash: learn's name for it)
 from simulate.errors import InputError
 
@@ -564,12 +564,9 @@ def split_digest(split) -> str:
 
 
 def write_split(path, split) -> None:
-    """``split.npz`` written beside and moved into place (a killed run leaves the old one whole)."""
-    path = Path(path)
-    partial = path.with_name(f".{path.name}.partial")
-    with open(partial, "wb") as fh:
+    """``split.npz``, written whole (a killed run leaves the old one as it was)."""
+    with written_whole(path) as partial, open(partial, "wb") as fh:
         np.savez(fh, **{part: np.asarray(split[part]) for part in SPLIT_PARTS})
-    os.replace(partial, path)
 
 
 def load_split(model_path, ckpt: dict) -> dict:

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from simulate.atomic import written_whole
 from simulate.errors import InputError
 from simulate.numerics import numerics_report
 
@@ -147,7 +148,8 @@ def make_ensemble(runs: list[str | Path], out_dir: str | Path, progress: bool = 
         if progress:
             print(f"[{time.perf_counter() - started:5.0f} s] {msg}", file=sys.stderr, flush=True)
 
-    runs = [Path(r) for r in runs]
+    # A run is its folder; RUN/model.pt names the same run (what `evaluate --model` takes).
+    runs = [Path(r).parent if Path(r).name == "model.pt" and Path(r).is_file() else Path(r) for r in runs]
     if len(runs) < 2:
         raise InputError(f"runs: an ensemble needs at least two runs (got {len(runs)})")
     if len(set(r.resolve() for r in runs)) != len(runs):
@@ -217,8 +219,7 @@ def make_ensemble(runs: list[str | Path], out_dir: str | Path, progress: bool = 
     # The split first, model.pt last, each written beside and moved into place: a killed run never
     # leaves a model.pt that looks complete, nor one beside another run's split (the digest).
     write_split(out_dir / "split.npz", splits[0])
-    tmp = out_dir / "model.pt.tmp"
-    torch.save(checkpoint, tmp)
-    tmp.replace(out_dir / "model.pt")
+    with written_whole(out_dir / "model.pt") as partial:
+        torch.save(checkpoint, partial)
     say(f"ensemble: done in {time.perf_counter() - started:.0f} s → {out_dir / 'model.pt'}")
     return summary

@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from simulate.atomic import written_whole
 from simulate.errors import InputError
 
 from .calibration import depth_estimates
@@ -219,9 +219,8 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
         from .figures import write_figures
 
         write_figures(out_dir, methods, t, per_speed, test_table.web_elements)
-    partial = out_dir / ".metrics.json.partial"
-    partial.write_text(json.dumps(_finite(metrics), indent=1))
-    os.replace(partial, final)
+    with written_whole(final) as partial:
+        partial.write_text(json.dumps(_finite(metrics), indent=1))
     say(f"evaluate: done in {time.perf_counter() - started:.0f} s → {out_dir / 'metrics.json'}")
     return metrics
 

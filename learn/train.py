@@ -35,7 +35,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -47,6 +46,7 @@ import torch
 from torch import nn
 from torch.optim.swa_utils import AveragedModel
 
+from simulate.atomic import written_whole
 from simulate.errors import InputError
 from simulate.healthy_table import load_table
 from simulate.numerics import numerics_report, reuse_freed_memory, unpinned_kernels
@@ -395,12 +395,10 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
     split = {"train": table.index[tr], "validation": table.index[va], "test": table.index[te]}
     checkpoint["split_sha256"] = split_digest(split)
     write_split(out_dir / "split.npz", split)
-    partial = out_dir / ".history.json.partial"
-    partial.write_text(json.dumps(history, indent=1))
-    os.replace(partial, out_dir / "history.json")
-    partial = out_dir / ".model.pt.partial"
-    torch.save(checkpoint, partial)
-    os.replace(partial, out_dir / "model.pt")
+    with written_whole(out_dir / "history.json") as partial:
+        partial.write_text(json.dumps(history, indent=1))
+    with written_whole(out_dir / "model.pt") as partial:
+        torch.save(checkpoint, partial)
     return {"model": str(out_dir / "model.pt"), "best_epoch": best_epoch, "epochs_run": len(history),
             "val_loss": best_loss, "averaged_epochs": averaged_epochs, "temperature": temperature, "depth_interval_margin": margin,
             "train": int(tr.size), "validation": int(va.size), "test": int(te.size),

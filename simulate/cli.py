@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import save_figure
 from .errors import InputError, SolverError
 from .sections import SHEAR_COEFFICIENTS
 
@@ -282,7 +283,7 @@ def _plot_sweep(out: dict, path: str) -> None:
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -432,7 +433,7 @@ def _plot_spectra(result, path: str, title: str) -> None:
     axes[0, 0].legend(loc="upper right", fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -636,7 +637,7 @@ def _plot_validation(out: dict, path: str) -> None:
     np.atleast_1d(axes)[0].set_ylabel("frequency drop (%)")
     np.atleast_1d(axes)[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -1046,7 +1047,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("ensemble", help="several training runs on one split as one model",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("runs", nargs="+", metavar="RUN_DIR",
-                   help="`crankcrack train` folders: one training file and split (e.g. --init-seed 0, 1, 2, …)")
+                   help="`crankcrack train` folders (or their model.pt): one training file and split "
+                        "(e.g. --init-seed 0, 1, 2, …)")
     p.add_argument("--out", required=True, metavar="ENS_DIR", help="folder for model.pt and split.npz")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")

@@ -139,6 +139,10 @@ def test_ensemble_refuses_runs_that_are_not_one_model(members, learnable, tmp_pa
         with pytest.raises(InputError, match=message):
             make_ensemble(runs, tmp_path / "e", progress=False)
     make_ensemble(members[:2], tmp_path / "e", progress=False)
+    with pytest.raises(InputError, match="named twice"):  # RUN/model.pt is the run RUN
+        make_ensemble([members[0], members[0] / "model.pt"], tmp_path / "e3", progress=False)
+    by_file = make_ensemble([members[0] / "model.pt", members[1] / "model.pt"], tmp_path / "e4", progress=False)
+    assert by_file["temperature"] == torch.load(tmp_path / "e" / "model.pt", weights_only=True)["temperature"]
     with pytest.raises(InputError, match="itself an ensemble"):
         make_ensemble([members[0], tmp_path / "e"], tmp_path / "e2", progress=False)
     with pytest.raises(InputError, match="an ensemble of 2 runs"):
