@@ -526,6 +526,8 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
             raise InputError(f"--depths: {d:g} must be in [0, 0.6] for the solid check")
     if not 1.0 <= edge_refinement <= 16.0:
         raise InputError(f"--edge-refinement {edge_refinement:g}: must be in [1, 16]")
+    if not 0.25 <= mesh_factor <= 8.0:  # 8: a mesh 8× finer has ~500× the bar's nodes (hours, GBs)
+        raise InputError(f"--mesh-factor {mesh_factor:g}: must be in [0.25, 8]")
     if shear_coefficient not in SHEAR_COEFFICIENTS:
         raise InputError(f"--shear-coefficient {shear_coefficient!r}: expected one of {', '.join(SHEAR_COEFFICIENTS)}")
     if angle_deg != 45.0 and case != "bar":

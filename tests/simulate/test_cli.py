@@ -129,6 +129,8 @@ def test_every_subcommand_prints_its_help(capsys):
     (["--angle-deg", "30"], "--angle-deg"),  # the default element's mode-III factor: 0° and 45° only
     (["--angle-deg", "75", "--crack-model", "linearized"], "--angle-deg"),
     (["--case", "single-cylinder", "--angle-deg", "0"], "--angle-deg"),
+    (["--mesh-factor", "0"], "--mesh-factor 0: must be in [0.25, 8]"),  # was a ZeroDivisionError traceback
+    (["--case", "single-cylinder", "--mesh-factor", "100"], "--mesh-factor"),
 ])
 def test_validate_crack_slant_angle_errors_are_one_line(capsys, args, field):
     assert main(["validate-crack", *args]) == 2
