@@ -117,6 +117,78 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
     return (out, phases) if with_phases else out
 
 
+SPEED_SEARCH = 0.01  # ± relative: the tachometer error the speed fit absorbs (protocols report speeds to ±0.5%)
+SPEED_FIT_CYCLES = 8  # the last (or first) cycles the fit reads: enough to resolve, and it stays seconds long
+SPEED_WARN = 0.005  # a fitted speed this far from --rpm is outside the reporting error the model learnt
+LINE_ENERGY_WARN = 0.8  # below this share on the lines the record is not a steady state of one speed
+FIT_TIE = 1e-9  # shares of line energy closer than this are the same fit
+
+
+def line_energy_fraction(signals, fs: float, rpm: float, channels, half_orders: int, from_start: bool = False,
+                         max_cycles: int | None = None) -> float:
+    """The share of the record's energy up to line K that lies on the half-order lines, with its
+    whole cycles cut and resampled at ``rpm`` as :func:`measured_lines` cuts them; NaN for a record
+    of under two cycles (every frequency bin is then a line). A periodic record at ``rpm`` puts all
+    of it there but its noise; a speed off by δ moves line k by k·δ·n_c bins and spreads it."""
+    from scipy.signal import resample
+
+    cycle_s = 120.0 / rpm
+    n = min(np.asarray(signals[c]).size for c in channels)
+    n_cycles = int(math.floor(n / fs / cycle_s + 1e-9))
+    if max_cycles is not None:
+        n_cycles = min(n_cycles, max_cycles)
+    if n_cycles < 2:
+        return math.nan
+    used = int(round(n_cycles * cycle_s * fs))
+    on = total = 0.0
+    for c in channels:
+        x = np.asarray(signals[c], float)
+        x = x[:used] if from_start else x[n - used:]
+        power = np.abs(np.fft.rfft(resample(x, n_cycles * POINTS_PER_LINE * half_orders))) ** 2
+        band = power[1: n_cycles * half_orders + 1]
+        on += band[n_cycles - 1:: n_cycles].sum()
+        total += band.sum()
+    return float(on / total) if total > 0 else math.nan
+
+
+def fit_speed(signals, fs: float, rpm: float, channels, half_orders: int, from_start: bool = False):
+    """The speed within ±SPEED_SEARCH of ``rpm`` whose half-order lines hold the most of the
+    record's energy (:func:`line_energy_fraction` on its last SPEED_FIT_CYCLES cycles), and that
+    share. The generator reads its lines at the true speed and gives the model the reported one,
+    so diagnose does the same: a tachometer 0.5% off would otherwise smear every line above k ≈ 40
+    over its neighbours (half of a 4-cycle record's line energy leaves the lines). ``(rpm, nan)``
+    for a record of under two cycles, where the fit has nothing to go on."""
+    from scipy.optimize import minimize_scalar
+
+    def share(r):
+        return line_energy_fraction(signals, fs, r, channels, half_orders, from_start, SPEED_FIT_CYCLES)
+
+    if math.isnan(share(rpm)):
+        return rpm, math.nan
+    n = min(np.asarray(signals[c]).size for c in channels)
+    n_cycles = min(int(math.floor(n / fs / (120.0 / rpm) + 1e-9)), SPEED_FIT_CYCLES)
+    step = 0.25 / (half_orders * n_cycles)  # a quarter of the shift that moves the top line one bin
+    grid = rpm * (1.0 + np.arange(-SPEED_SEARCH, SPEED_SEARCH + 0.5 * step, step))
+    def cycles(r):
+        return int(math.floor(n / fs / (120.0 / r) + 1e-9))
+
+    at_rpm = share(rpm)
+    values = np.array([share(r) for r in grid])
+    values = np.where(np.isnan(values), -1.0, values)
+    best = float(grid[int(np.argmax(values))])
+    fit = minimize_scalar(lambda r: -share(r), bounds=(best * (1 - step), best * (1 + step)), method="bounded",
+                          options={"xatol": rpm * step * 1e-3})
+    candidates = [(float(v), float(r)) for v, r in zip(values, grid)] + [(float(-fit.fun), float(fit.x))]
+    top = max(v for v, _ in candidates)
+    if at_rpm >= top - FIT_TIE:
+        return rpm, at_rpm
+    # Speeds closer than a sample's worth of cycle length cut the same segment and tie: of the
+    # tied best, the one that keeps the most whole cycles of the record, then the nearest to rpm.
+    tied = [r for v, r in candidates if v >= top - FIT_TIE]
+    fitted = max(tied, key=lambda r: (cycles(r), -abs(r - rpm)))
+    return fitted, share(fitted)
+
+
 def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     predictor = load_predictor(model_path)  # one run, or an ensemble of runs (learn.ensemble)
     ckpt = predictor.ckpt
@@ -124,7 +196,15 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     # Crank-angle phases and phasors need the record to start at cycle angle 0 (a once-per-cycle mark): its
     # first whole cycles are read; cross-channel phases and amplitudes take the last ones.
     needs = predictor.record_needs()
-    lines = measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
+    from simulate.protocol import band_lines
+
+    # The lines at the record's own speed (the generator's are at the true one), after the record
+    # has been checked as measured_lines checks it; the model is given the reported speed.
+    measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
+                   int(ckpt.get("band_min_lines", 0)))
+    fit_lines = band_lines(ckpt["half_orders"], ckpt.get("band_max_hz"), rpm, int(ckpt.get("band_min_lines", 0)))
+    line_rpm, on_lines = fit_speed(signals, fs, rpm, ckpt["channels"], fit_lines, needs["from_start"])
+    lines = measured_lines(signals, fs, line_rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
                            int(ckpt.get("band_min_lines", 0)), needs["with_phases"], needs["from_start"])
     lines, phases = lines if needs["with_phases"] else (lines, None)
     out = predictor.outputs_from_lines(lines, phases, rpm)
@@ -140,8 +220,10 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     return {"presence_probability": prob,
             "depth_ratio": float(median[0]), "depth_interval_90": [float(low[0]), float(high[0])],
             "webs": [{"element": int(ckpt["web_elements"][i]), "probability": float(p_web[i])} for i in order],
-            "rpm": rpm, "sample_rate_hz": fs, "cycles_used": int(math.floor(
-                min(v.size for v in signals.values()) / fs / (120.0 / rpm) + 1e-9)),
+            "rpm": rpm, "rpm_of_lines": line_rpm,
+            "line_energy_fraction": None if math.isnan(on_lines) else on_lines,
+            "sample_rate_hz": fs, "cycles_used": int(math.floor(
+                min(np.asarray(signals[c]).size for c in ckpt["channels"]) / fs / (120.0 / line_rpm) + 1e-9)),
             "model_runs": len(predictor.members),  # 1, or the members of an ensemble
             "training_rpm_range": trained,
             "outside_training_speeds": None if trained is None else bool(not trained[0] <= rpm <= trained[1])}

@@ -820,6 +820,16 @@ def _cmd_diagnose(args) -> int:
     from learn.diagnose import diagnose
 
     d = diagnose(args.model, args.signal, args.rpm)
+    from learn.diagnose import LINE_ENERGY_WARN, SPEED_SEARCH, SPEED_WARN
+
+    if abs(d["rpm_of_lines"] / args.rpm - 1.0) > SPEED_WARN:
+        print(f"diagnose: warning: the record's half-order lines sit at {d['rpm_of_lines']:.1f} rpm, "
+              f"{100 * (d['rpm_of_lines'] / args.rpm - 1):+.2f}% from --rpm {args.rpm:g}; its lines are read "
+              "there (check the tachometer)", file=sys.stderr)
+    if d["line_energy_fraction"] is not None and d["line_energy_fraction"] < LINE_ENERGY_WARN:
+        print(f"diagnose: warning: only {100 * d['line_energy_fraction']:.0f}% of the record's energy is on the "
+              f"half-order lines of any speed within ±{100 * SPEED_SEARCH:g}% of --rpm {args.rpm:g}: "
+              "is it a steady record of this engine at that speed?", file=sys.stderr)
     if d["outside_training_speeds"]:
         lo, hi = d["training_rpm_range"]
         print(f"diagnose: warning: {args.rpm:g} rpm is outside the speeds this model was trained on "

@@ -163,3 +163,43 @@ def test_diagnose_warns_outside_the_speeds_the_model_was_trained_on(model, learn
     assert main(["diagnose", "--model", str(old), "--signal", str(npz), "--rpm", str(rpm), "--json"]) == 0
     captured = capsys.readouterr()
     assert json.loads(captured.out)["outside_training_speeds"] is None and captured.err == ""
+
+
+def test_a_tachometer_half_a_percent_off_still_reads_the_generators_lines(learnable):
+    # The generator reads lines at the true speed; a record cut at a reported speed 0.4% off
+    # smears every line above k ≈ 40. fit_speed finds the speed whose lines hold the energy.
+    from learn.diagnose import fit_speed, line_energy_fraction
+
+    sig, rpm, lines = stored_signal(learnable)
+    fs = sig.shape[1] * rpm / 120.0
+    signals = {c: np.tile(sig[i], 6) for i, c in enumerate(CHANNELS)}
+    reported = rpm * 1.004
+    smeared = measured_lines(signals, fs, reported, CHANNELS, lines.shape[1])
+    scale = lines.max(axis=1, keepdims=True)
+    assert np.max(np.abs(smeared - lines) / scale) > 0.05  # what reading at the reported speed gives
+    assert line_energy_fraction(signals, fs, reported, CHANNELS, lines.shape[1]) < 0.9
+    fitted, share = fit_speed(signals, fs, reported, CHANNELS, lines.shape[1])
+    # Speeds closer than a sample per record cut the same samples: the fit is exact to that.
+    assert abs(fitted / rpm - 1) < 1.0 / (6 * sig.shape[1]) and share > 1 - 1e-9
+    got = measured_lines(signals, fs, fitted, CHANNELS, lines.shape[1])
+    assert np.max(np.abs(got - lines) / scale) < 1e-4
+    assert fit_speed(signals, fs, rpm, CHANNELS, lines.shape[1]) == (rpm, pytest.approx(1.0, abs=1e-9))
+    one = {c: v[: sig.shape[1] + 10] for c, v in signals.items()}  # a single cycle: nothing to fit
+    assert fit_speed(one, fs, reported, CHANNELS, lines.shape[1])[0] == reported
+
+
+def test_diagnose_warns_of_a_tachometer_off_and_of_a_record_off_every_speed(model, learnable, tmp_path, capsys):
+    import json
+
+    sig, rpm, _ = stored_signal(learnable)
+    fs = sig.shape[1] * rpm / 120.0
+    npz = write_npz(tmp_path / "rec.npz", sig, fs, cycles=6)
+    assert main(["diagnose", "--model", str(model), "--signal", str(npz), "--rpm", str(rpm * 1.008), "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert "half-order lines sit at" in captured.err and "-0.79% from --rpm" in captured.err
+    assert out["rpm"] == pytest.approx(rpm * 1.008) and out["rpm_of_lines"] == pytest.approx(rpm, rel=3e-4)
+    noise = {c: np.random.default_rng(i).standard_normal(6 * sig.shape[1]) for i, c in enumerate(CHANNELS)}
+    np.savez(tmp_path / "noise.npz", sample_rate_hz=fs, **noise)
+    assert main(["diagnose", "--model", str(model), "--signal", str(tmp_path / "noise.npz"), "--rpm", str(rpm)]) == 0
+    assert "is it a steady record of this engine" in capsys.readouterr().err
