@@ -18,6 +18,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.linalg.lapack import dpbtrf, dpbtrs
 
+from .errors import SolverError
+
 CLOSED, OPEN = 0, 1
 
 
@@ -89,8 +91,9 @@ class _Banded:
     def __init__(self, matrix, bandwidth: int):
         band = matrix if isinstance(matrix, np.ndarray) else lower_band(matrix, bandwidth)
         factor, info = dpbtrf(band, lower=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"effective matrix not positive definite (dpbtrf info {info})")
+        if info != 0:  # a one-line solver failure, never numpy's traceback (M, K(s), D(s) must be ≥ 0)
+            raise SolverError(f"the reference solver's effective matrix is not positive definite "
+                              f"(banded Cholesky stopped at row {info}): a stiffness or damping below zero?")
         self.factor = factor
         # The same factor laid out for kernels.band_cholesky_solve.
         w, n = factor.shape[0] - 1, factor.shape[1]
@@ -104,7 +107,7 @@ class _Banded:
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         x, info = dpbtrs(self.factor, rhs, lower=1)
         if info != 0:
-            raise np.linalg.LinAlgError(f"dpbtrs info {info}")
+            raise SolverError(f"the reference solver's banded solve failed (dpbtrs info {info})")
         return x
 
 

@@ -206,3 +206,15 @@ def test_banded_kernels_against_dense_algebra():
     out = np.zeros(n)
     kernels.band_matvec2(row_band(a, w), pad(x), row_band(2 * a, w), pad(y), out)
     assert np.allclose(out, dense @ x + 2 * dense @ y, rtol=1e-12, atol=1e-12)
+
+
+def test_an_indefinite_effective_matrix_is_a_solver_error_not_a_traceback():
+    # What an open state with negative stiffness gave before its crack option pair was refused
+    # (the paper's crack model on the intact web): one line, exit status 1 from the CLI.
+    from simulate.errors import SolverError
+    from simulate.transient import _Banded
+
+    indefinite = sp.csr_matrix(np.array([[2.0, 1.0, 0.0], [1.0, 2.0, 1.0], [0.0, 1.0, -3.0]]))
+    with pytest.raises(SolverError, match="not positive definite .*row 3"):
+        _Banded(indefinite, 1)
+    assert _Banded(sp.csr_matrix(np.diag([1.0, 2.0, 3.0])), 1).solve(np.ones(3)) == pytest.approx([1, 0.5, 1 / 3])
