@@ -287,7 +287,22 @@ def _plot_sweep(out: dict, path: str) -> None:
     plt.close(fig)
 
 
+def _check_plot(path: str | None) -> None:
+    """--plot FILE: its folder exists and matplotlib writes its suffix — checked before the work."""
+    if path is None:
+        return
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    target = Path(path)
+    if not target.parent.is_dir():
+        raise InputError(f"--plot {path}: folder {target.parent} does not exist")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if target.suffix.lstrip(".").lower() not in formats:
+        raise InputError(f"--plot {path}: a figure file ends in one of {', '.join('.' + f for f in sorted(formats))}")
+
+
 def _cmd_crack_sweep(args) -> int:
+    _check_plot(args.plot)
     out = run_crack_sweep(args.crankshaft, args.crack_element, parse_depths(args.depths),
                           args.count, args.supports, args.crack_model, args.closed_element)
     if args.plot:
@@ -438,6 +453,7 @@ def _plot_spectra(result, path: str, title: str) -> None:
 
 
 def _cmd_simulate(args) -> int:
+    _check_plot(args.plot)
     crack = parse_crack(args.crack, args.crack_model, args.closed_element) if args.crack else None
     harmonics = None if args.harmonics == "all" else int(args.harmonics)
     result, crank, eng = run_simulate(args.crankshaft, args.rpm, crack, harmonics, args.cycles,
@@ -644,6 +660,7 @@ def _plot_validation(out: dict, path: str) -> None:
 
 
 def _cmd_validate_crack(args) -> int:
+    _check_plot(args.plot)
     out = run_validate_crack(args.case, parse_depths(args.depths), args.mesh_factor, args.workdir,
                              args.crack_model, progress=not args.json, width_mm=args.width_mm,
                              thickness_mm=args.thickness_mm, length_mm=args.length_mm,

@@ -108,6 +108,8 @@ def test_simulate_pair_band_finds_the_switches_a_grid_step_hides(tmp_path, capsy
     (["--rpm", "1500", "--crack", "16"], "ELEMENT:DEPTH"),
     (["--rpm", "1500", "--harmonics", "0"], "--harmonics"),
     (["--rpm", "1500", "--harmonics", "100000"], "--harmonics 100000: must be ≤ the 240 half-orders"),
+    (["--rpm", "1500", "--plot", "/no/such/folder/p.png"], "--plot /no/such/folder/p.png: folder"),  # before any work
+    (["--rpm", "1500", "--plot", "spectra.txt"], "--plot spectra.txt: a figure file ends in one of"),
     (["--rpm", "nan"], "--rpm"),
     (["--rpm", "1500", "--cutoff-hz", "-5"], "--cutoff-hz"),
     (["--rpm", "1500", "--solver", "reference", "--cutoff-hz", "80000"], "--cutoff-hz"),
