@@ -155,30 +155,41 @@ def fit_speed(signals, fs: float, rpm: float, channels, half_orders: int, from_s
     """The speed within ±SPEED_SEARCH of ``rpm`` whose half-order lines hold the most of the
     record's energy (:func:`line_energy_fraction` on its last SPEED_FIT_CYCLES cycles), and that
     share. The generator reads its lines at the true speed and gives the model the reported one,
-    so diagnose does the same: a tachometer 0.5% off would otherwise smear every line above k ≈ 40
-    over its neighbours (half of a 4-cycle record's line energy leaves the lines). ``(rpm, nan)``
-    for a record of under two cycles, where the fit has nothing to go on."""
+    so diagnose does the same: a tachometer 0.2% off would otherwise move the top lines of a few
+    cycles' record by a frequency bin and more (k·δ·n_c bins) and smear them over their
+    neighbours. ``(rpm, nan)`` for a record of under two cycles, where the fit has nothing to go on.
+
+    Coarse to fine: a scan on two cycles (whose lines are wide, so the scan is short and cheap),
+    a scan on SPEED_FIT_CYCLES around its best, then a bounded Brent search; each scan steps a
+    quarter of the speed change that moves the top line one bin."""
     from scipy.optimize import minimize_scalar
 
-    def share(r):
-        return line_energy_fraction(signals, fs, r, channels, half_orders, from_start, SPEED_FIT_CYCLES)
-
-    if math.isnan(share(rpm)):
-        return rpm, math.nan
     n = min(np.asarray(signals[c]).size for c in channels)
-    n_cycles = min(int(math.floor(n / fs / (120.0 / rpm) + 1e-9)), SPEED_FIT_CYCLES)
-    step = 0.25 / (half_orders * n_cycles)  # a quarter of the shift that moves the top line one bin
-    grid = rpm * (1.0 + np.arange(-SPEED_SEARCH, SPEED_SEARCH + 0.5 * step, step))
+
     def cycles(r):
         return int(math.floor(n / fs / (120.0 / r) + 1e-9))
 
+    def share(r, cap=SPEED_FIT_CYCLES):
+        return line_energy_fraction(signals, fs, r, channels, half_orders, from_start, cap)
+
     at_rpm = share(rpm)
-    values = np.array([share(r) for r in grid])
-    values = np.where(np.isnan(values), -1.0, values)
-    best = float(grid[int(np.argmax(values))])
+    if math.isnan(at_rpm):
+        return rpm, math.nan
+    candidates = []
+
+    def scan(centre, half_width, cap):
+        step = 0.25 / (half_orders * min(cycles(rpm), cap))
+        grid = centre * (1.0 + np.arange(-half_width, half_width + 0.5 * step, step))
+        values = np.array([share(r, cap) for r in grid])
+        values = np.where(np.isnan(values), -1.0, values)
+        return float(grid[int(np.argmax(values))]), step, grid, values
+
+    coarse, coarse_step, _, _ = scan(rpm, SPEED_SEARCH, 2)
+    best, step, grid, values = scan(coarse, 2 * coarse_step, SPEED_FIT_CYCLES)
+    candidates += [(float(v), float(r)) for v, r in zip(values, grid)]
     fit = minimize_scalar(lambda r: -share(r), bounds=(best * (1 - step), best * (1 + step)), method="bounded",
                           options={"xatol": rpm * step * 1e-3})
-    candidates = [(float(v), float(r)) for v, r in zip(values, grid)] + [(float(-fit.fun), float(fit.x))]
+    candidates.append((float(-fit.fun), float(fit.x)))
     top = max(v for v, _ in candidates)
     if at_rpm >= top - FIT_TIE:
         return rpm, at_rpm
