@@ -57,14 +57,14 @@ def read_table(path) -> Table:
         ok = np.flatnonzero(read(f, "meta/status") == OK)
         channels = tuple(c.decode() if isinstance(c, bytes) else str(c) for c in read(f, "axes/channel"))
         max_hz, min_lines = _band(f.attrs["config_toml"])
+        present = read(f, "labels/crack_present")[ok]
         table = Table(
-            path=str(path), index=ok, cracked=read(f, "labels/crack_present")[ok] == 1,
+            path=str(path), index=ok, cracked=present == 1,
             depth=read(f, "labels/depth_ratio")[ok], web=read(f, "labels/web_index")[ok].astype(np.int64),
             rpm=read(f, "params/rpm_measured")[ok], rpm_true=read(f, "params/rpm")[ok],
             snr_db=read(f, "params/snr_db")[ok], channels=channels,
             web_elements=tuple(int(w) for w in f.attrs["web_elements"]), half_orders=f["spectra"].shape[2],
             schema_version=int(f.attrs["schema_version"]), band_max_hz=max_hz, band_min_lines=min_lines)
-        present = read(f, "labels/crack_present")[ok]
     _check_labels(table, present)
     return table
 

@@ -64,16 +64,11 @@ def read_signal_file(path: str | Path) -> tuple[dict[str, np.ndarray], float]:
     return data, fs
 
 
-def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int,
-                   band_max_hz: float | None = None, band_min_lines: int = 0, with_phases: bool = False,
-                   from_start: bool = False):
-    """Half-order amplitudes (channels, K), k = 1..K, of whole cycles of measured signals; with
-    ``band_max_hz`` (the training protocol's spectra.max_hz) the lines above it are NaN, as the
-    generator leaves them. The last whole cycles are used, or with ``from_start`` the first (a
-    record that starts at cycle angle 0, for crank-angle phases). ``with_phases``: (amplitudes,
-    phases), φ(k) against the analysed segment's first sample, as a ``--store-phases`` file holds them."""
-    from scipy.signal import resample
-
+def check_record(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int,
+                 band_max_hz: float | None = None, band_min_lines: int = 0) -> tuple[int, int, int]:
+    """One InputError line for a record the lines cannot be read from at ``rpm`` (a missing
+    channel, a rate at or below twice the top line, channels that are not one real series each or
+    differ in length, under one cycle); else (lines in the band at rpm, samples, whole cycles)."""
     from simulate.protocol import band_lines
 
     if not (math.isfinite(rpm) and rpm > 0):
@@ -81,8 +76,7 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
     missing = [c for c in channels if c not in signals]
     if missing:
         raise InputError(f"--signal: channel {missing[0]!r} is missing (the model needs {', '.join(channels)})")
-    stored = half_orders
-    half_orders = band_lines(stored, band_max_hz, rpm, band_min_lines)
+    half_orders = band_lines(half_orders, band_max_hz, rpm, band_min_lines)
     top_hz = half_orders * rpm / 120.0
     if fs <= 2.0 * top_hz:
         raise InputError(f"--signal: sample rate {fs:g} Hz is too low: line k = {half_orders} at {rpm:g} rpm is "
@@ -101,6 +95,22 @@ def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channe
     n_cycles = int(math.floor(n / fs / cycle_s + 1e-9))
     if n_cycles < 1:
         raise InputError(f"--signal: {n / fs:.3g} s is shorter than one engine cycle ({cycle_s:.3g} s at {rpm:g} rpm)")
+    return half_orders, n, n_cycles
+
+
+def measured_lines(signals: dict[str, np.ndarray], fs: float, rpm: float, channels, half_orders: int,
+                   band_max_hz: float | None = None, band_min_lines: int = 0, with_phases: bool = False,
+                   from_start: bool = False):
+    """Half-order amplitudes (channels, K), k = 1..K, of whole cycles of measured signals; with
+    ``band_max_hz`` (the training protocol's spectra.max_hz) the lines above it are NaN, as the
+    generator leaves them. The last whole cycles are used, or with ``from_start`` the first (a
+    record that starts at cycle angle 0, for crank-angle phases). ``with_phases``: (amplitudes,
+    phases), φ(k) against the analysed segment's first sample, as a ``--store-phases`` file holds them."""
+    from scipy.signal import resample
+
+    stored = half_orders
+    half_orders, n, n_cycles = check_record(signals, fs, rpm, channels, stored, band_max_hz, band_min_lines)
+    cycle_s = 120.0 / rpm
     per_cycle = POINTS_PER_LINE * half_orders
     used = int(round(n_cycles * cycle_s * fs))
     out = np.full((len(channels), stored), np.nan)
@@ -175,7 +185,6 @@ def fit_speed(signals, fs: float, rpm: float, channels, half_orders: int, from_s
     at_rpm = share(rpm)
     if math.isnan(at_rpm):
         return rpm, math.nan
-    candidates = []
 
     def scan(centre, half_width, cap):
         step = 0.25 / (half_orders * min(cycles(rpm), cap))
@@ -186,7 +195,7 @@ def fit_speed(signals, fs: float, rpm: float, channels, half_orders: int, from_s
 
     coarse, coarse_step, _, _ = scan(rpm, SPEED_SEARCH, 2)
     best, step, grid, values = scan(coarse, 2 * coarse_step, SPEED_FIT_CYCLES)
-    candidates += [(float(v), float(r)) for v, r in zip(values, grid)]
+    candidates = [(float(v), float(r)) for v, r in zip(values, grid)]
     fit = minimize_scalar(lambda r: -share(r), bounds=(best * (1 - step), best * (1 + step)), method="bounded",
                           options={"xatol": rpm * step * 1e-3})
     candidates.append((float(-fit.fun), float(fit.x)))
@@ -207,13 +216,10 @@ def diagnose(model_path, signal_path, rpm: float, top: int = 3) -> dict:
     # Crank-angle phases and phasors need the record to start at cycle angle 0 (a once-per-cycle mark): its
     # first whole cycles are read; cross-channel phases and amplitudes take the last ones.
     needs = predictor.record_needs()
-    from simulate.protocol import band_lines
-
-    # The lines at the record's own speed (the generator's are at the true one), after the record
-    # has been checked as measured_lines checks it; the model is given the reported speed.
-    measured_lines(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
-                   int(ckpt.get("band_min_lines", 0)))
-    fit_lines = band_lines(ckpt["half_orders"], ckpt.get("band_max_hz"), rpm, int(ckpt.get("band_min_lines", 0)))
+    # The lines at the record's own speed (the generator's are at the true one), once the record
+    # passes measured_lines' checks at the reported speed; the model is given the reported speed.
+    fit_lines, _, _ = check_record(signals, fs, rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
+                                   int(ckpt.get("band_min_lines", 0)))
     line_rpm, on_lines = fit_speed(signals, fs, rpm, ckpt["channels"], fit_lines, needs["from_start"])
     lines = measured_lines(signals, fs, line_rpm, ckpt["channels"], ckpt["half_orders"], ckpt.get("band_max_hz"),
                            int(ckpt.get("band_min_lines", 0)), needs["with_phases"], needs["from_start"])
