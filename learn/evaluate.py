@@ -229,11 +229,8 @@ def file_sha256(path) -> str:
     """SHA-256 of a file's bytes (a checkpoint: a few MB)."""
     import hashlib
 
-    h = hashlib.sha256()
     with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 PREDICTION_COLUMNS = ("row", "crack_present", "depth_ratio", "web_element", "rpm_measured", "snr_db",

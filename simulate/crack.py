@@ -99,7 +99,7 @@ class CrackModelOptions:
             # "intact" adds K_ec(a) − K_ec(0) to the web's Timoshenko element, which is the cracked
             # element only if K_ec(0) is that element (D10: C0 with 1/(kGA)). The paper's Eq. 9 C0
             # drops the shear term, so its K_ec(0) is stiffer in shear than the web and the open
-            # state comes out indefinite (eigenvalues to −4e12 s⁻² on the paper's crankshaft).
+            # state comes out indefinite (eigenvalues to −5e12 s⁻² on the paper's crankshaft).
             raise ValueError(f"crack option closed_element = 'intact' needs c0_shear = True: {INTACT_NEEDS_C0_SHEAR}")
         for name, plain in (("strip_inplane", "handbook"), ("strip_rotation", "free"), ("strip_torsion", "strip")):
             if getattr(self, name) != plain and self.tractions != "exact":

@@ -126,14 +126,6 @@ class ReducedModel:
     n_modes: int  # closed-state modes among the r vectors (the rest are static corrections)
 
 
-def first_flexible_hz(stiffness, mass) -> float:
-    """The lowest natural frequency above 1 Hz of (K_a, M), in Hz (the rigid modes sit at ~0)."""
-    k = stiffness.toarray() if sp.issparse(stiffness) else np.asarray(stiffness)
-    m = mass.toarray() if sp.issparse(mass) else np.asarray(mass)
-    lam = sla.eigh(k, m, eigvals_only=True, subset_by_index=(0, min(12, k.shape[0] - 1)))
-    return math.sqrt(lam[lam > (2 * math.pi * 1.0) ** 2][0]) / (2 * math.pi)
-
-
 def closed_modes(stiffness, mass, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """Eigenpairs of (K_a, M) up to ``cutoff_hz`` (rigid modes included), M-orthonormal."""
     k = stiffness.toarray() if sp.issparse(stiffness) else np.asarray(stiffness)
@@ -1126,9 +1118,11 @@ def prepare_fast_model(crankshaft, engine, crack=None, damping_spec=None, cutoff
         lam = modes[0][0]
         flexible = lam[lam > (2 * math.pi * 1.0) ** 2]
         if flexible.size == 0:
-            # The Rayleigh fit is anchored on the first flexible mode (physics.md §6), and a
+            # The Rayleigh fit is anchored on the first flexible mode (physics.md §4.5), and a
             # reduction without a single flexible mode is no model of the crankshaft.
-            lowest = first_flexible_hz(model.stiffness, model.mass)
+            from .modal import modal_analysis
+
+            lowest = modal_analysis(model, 1).modes[0].frequency_hz
             raise InputError(f"cutoff_hz = {cutoff_hz:g}: below the crankshaft's first flexible mode "
                              f"({lowest:.1f} Hz); the fast solver keeps the modes up to the cutoff")
         return math.sqrt(flexible[0]) / (2 * math.pi)
