@@ -30,10 +30,6 @@ FX, FY, FZ, MX, MY, MZ = range(6)
 # ----------------------------------------------------------------------------- options
 
 
-INTACT_NEEDS_C0_SHEAR = ("its C0 drops the shear term (paper Eq. 9), so K_ec(0) is stiffer than the web's "
-                         "Timoshenko element and the open web indefinite; use closed_element = 'paper'")
-
-
 @dataclass(frozen=True)
 class CrackModelOptions:
     """Choices of physics.md §9 that the crack element depends on (defaults first, paper second).
@@ -100,7 +96,9 @@ class CrackModelOptions:
             # element only if K_ec(0) is that element (D10: C0 with 1/(kGA)). The paper's Eq. 9 C0
             # drops the shear term, so its K_ec(0) is stiffer in shear than the web and the open
             # state comes out indefinite (eigenvalues to −5e12 s⁻² on the paper's crankshaft).
-            raise ValueError(f"crack option closed_element = 'intact' needs c0_shear = True: {INTACT_NEEDS_C0_SHEAR}")
+            raise ValueError("crack option closed_element = 'intact' needs c0_shear = True: its C0 drops the shear "
+                             "term (paper Eq. 9), so K_ec(0) is stiffer than the web's Timoshenko element and the "
+                             "open web indefinite; use closed_element = 'paper'")
         for name, plain in (("strip_inplane", "handbook"), ("strip_rotation", "free"), ("strip_torsion", "strip")):
             if getattr(self, name) != plain and self.tractions != "exact":
                 raise ValueError(f"crack option {name} = {getattr(self, name)!r}: needs tractions='exact'")
@@ -137,9 +135,11 @@ def crack_model_options(name: str, closed_element: str | None = None) -> CrackMo
 
     options = CRACK_MODELS[name]
     if closed_element is not None and closed_element != options.closed_element:
-        if closed_element == "intact" and not options.c0_shear:
-            raise InputError(f"crack model {name!r} cannot keep the intact web element: {INTACT_NEEDS_C0_SHEAR}")
-        options = replace(options, closed_element=closed_element)
+        try:
+            options = replace(options, closed_element=closed_element)
+        except ValueError as exc:  # a pair CrackModelOptions refuses (its __post_init__ holds the rule)
+            reason = str(exc).removeprefix(f"crack option closed_element = {closed_element!r} ")
+            raise InputError(f"crack model {name!r} cannot take closed_element = {closed_element!r}: it {reason}") from None
     return options
 
 

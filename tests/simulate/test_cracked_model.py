@@ -191,7 +191,7 @@ def test_the_intact_web_refuses_the_papers_shear_free_c0():
     assert np.linalg.eigvalsh(condensed - shear_free).min() < -1e-3 * np.abs(condensed).max()
     with pytest.raises(ValueError, match="needs c0_shear = True"):
         dataclasses.replace(CRACK_MODELS["paper"], closed_element="intact")
-    with pytest.raises(InputError, match="crack model 'paper' cannot keep the intact web element"):
+    with pytest.raises(InputError, match="crack model 'paper' cannot take closed_element = 'intact': .*needs c0_shear = True"):
         crack_model_options("paper", "intact")
     for command in (["modes"], ["simulate", "--rpm", "1500", "--out", "unused.h5"]):
         assert main([*command, "--crankshaft", str(DATA / "paper_4cyl.toml"), "--crack", "16:0.2",
