@@ -250,9 +250,8 @@ def write_predictions(path: Path, rows: np.ndarray, t: dict, web_elements, metho
             "gradient_boosting_score": methods["gradient_boosting"].score, "logistic_score": methods["logistic"].score}
     table = np.column_stack([np.asarray(cols[k], np.float64) for k in PREDICTION_COLUMNS])
     fmt = ["%d", "%d", "%.6g", "%d", "%.6g", "%.4g", "%.6g", "%d", "%.6g", "%.6g", "%.6g", "%d", "%.6g", "%.6g", "%.6g"]
-    tmp = path.with_suffix(".csv.tmp")
-    np.savetxt(tmp, table, fmt=fmt, delimiter=",", header=",".join(PREDICTION_COLUMNS), comments="")
-    tmp.replace(path)
+    with written_whole(path) as partial:
+        np.savetxt(partial, table, fmt=fmt, delimiter=",", header=",".join(PREDICTION_COLUMNS), comments="")
 
 
 def _paired_difference(a: Scored, b: Scored, t, rng, resamples) -> dict:

@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from simulate.atomic import folder_must_exist, written_whole
 from simulate.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,9 +88,8 @@ def physics_inputs(out_dir: str | Path, depths=SPECTRA_DEPTHS, progress: bool = 
         if rc != 0:
             raise InputError(f"physics inputs: `{line}` failed with exit code {rc}")
         if stdout_file is not None:
-            tmp = stdout_file.with_suffix(".tmp")
-            tmp.write_text(buf.getvalue())
-            tmp.replace(stdout_file)
+            with written_whole(stdout_file) as partial:
+                partial.write_text(buf.getvalue())
     return out_dir
 
 
@@ -112,8 +112,7 @@ def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, pr
     except Exception as exc:  # nbformat raises its own types, json's and OSError for a foreign file
         reason = " ".join(str(exc).split())[:120]
         raise InputError(f"notebook {notebook}: not a readable Jupyter notebook ({type(exc).__name__}: {reason})") from None
-    html_out = Path(html_out)
-    html_out.parent.mkdir(parents=True, exist_ok=True)
+    html_out = folder_must_exist(html_out)
     executed = html_out.with_suffix(".ipynb")
     params = {k: (str(Path(v).resolve()) if isinstance(v, Path) else v) for k, v in parameters.items()}
     if html_out.exists():
@@ -131,7 +130,6 @@ def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, pr
                          f"(traceback in {executed})") from None
     body, _ = HTMLExporter(exclude_input_prompt=True, exclude_output_prompt=True).from_notebook_node(
         nbformat.read(str(executed), as_version=4))
-    tmp = html_out.with_suffix(".html.tmp")
-    tmp.write_text(body, encoding="utf-8")
-    tmp.replace(html_out)
+    with written_whole(html_out) as partial:
+        partial.write_text(body, encoding="utf-8")
     return html_out

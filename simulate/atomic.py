@@ -2,7 +2,9 @@
 
 :func:`written_whole` hands out a temporary name beside the target and renames it into place
 only when the writing finished (``os.replace`` is atomic on one file system), so a reader sees
-the old file or the new one, never half of one.
+the old file or the new one, never half of one. With ``durable`` the file's bytes also reach the
+disk before the rename, so the new name survives a power cut with its contents (a journal that a
+resumed run trusts), not only a killed process.
 """
 
 from __future__ import annotations
@@ -12,13 +14,40 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
+def folder_must_exist(path, option: str = "--out") -> Path:
+    """``path`` as a Path, or an InputError when its folder is missing (before any work is done):
+    an output *file* goes into a folder the user made; output *folders* (a run, an evaluation)
+    are created with their parents."""
+    from .errors import InputError
+
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise InputError(f"{option} {path}: folder {path.parent} does not exist")
+    return path
+
+
+def _sync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 @contextmanager
-def written_whole(path):
-    """Yield a temporary path beside ``path``; move it onto ``path`` if the block finishes, else remove it."""
+def written_whole(path, durable: bool = False):
+    """Yield a temporary path beside ``path``; move it onto ``path`` if the block finishes, else remove it.
+
+    The temporary name starts with a dot and ends in ``.partial-PID``, so no glob for the final
+    names (``chunk_*.npz``) picks it up. Writers that append a suffix of their own to a bare name
+    (``np.savez``) must be given an open file, not the path.
+    """
     path = Path(path)
     partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
     try:
         yield partial
+        if durable:
+            _sync(partial)
         os.replace(partial, path)
     finally:
         partial.unlink(missing_ok=True)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import save_figure
+from .atomic import folder_must_exist, save_figure
 from .errors import InputError, SolverError
 from .sections import SHEAR_COEFFICIENTS
 
@@ -293,9 +293,7 @@ def _check_plot(path: str | None) -> None:
         return
     from matplotlib.backend_bases import FigureCanvasBase
 
-    target = Path(path)
-    if not target.parent.is_dir():
-        raise InputError(f"--plot {path}: folder {target.parent} does not exist")
+    target = folder_must_exist(path, "--plot")
     formats = FigureCanvasBase.get_supported_filetypes()
     if target.suffix.lstrip(".").lower() not in formats:
         raise InputError(f"--plot {path}: a figure file ends in one of {', '.join('.' + f for f in sorted(formats))}")
@@ -731,6 +729,7 @@ def _cmd_healthy_table(args) -> int:
     from .protocol import load_config
 
     config = load_config(args.config)
+    folder_must_exist(args.out)  # before the simulations
     started = time.perf_counter()
     table = build_healthy_table(config, args.rpm_step, args.pressure_step, args.workers, progress=not args.quiet)
     save_table(table, args.out)
@@ -866,6 +865,7 @@ def _cmd_report(args) -> int:
     from learn.report import execute_report, physics_inputs
 
     notebook = args.notebook or args.kind
+    folder_must_exist(args.out)  # before the physics runs or the notebook
     if args.kind == "physics":
         inputs = Path(args.inputs)
         if args.dataset is not None and not Path(args.dataset).is_file():  # before ~20 s of runs

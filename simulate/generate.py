@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import folder_must_exist, written_whole
 from .dataset import FAILED, OK, Stored, create, fields, mark_complete, signal_samples, write_chunk
 from .errors import InputError, SolverError
 from .numerics import unpinned_kernels
@@ -223,14 +224,9 @@ def _chunk_file(journal: Path, number: int) -> Path:
 
 
 def _save_chunk(journal: Path, number: int, arrays: dict) -> None:
-    final = _chunk_file(journal, number)
-    tmp = journal / f".{final.name}.tmp"
     payload = {k.replace("/", "."): (v.astype(str) if v.dtype == object else v) for k, v in arrays.items()}
-    with open(tmp, "wb") as fh:
+    with written_whole(_chunk_file(journal, number), durable=True) as partial, open(partial, "wb") as fh:
         np.savez(fh, **payload)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, final)
 
 
 def _load_chunk(path: Path) -> dict:
@@ -406,11 +402,9 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
     import h5py
     from tqdm import tqdm
 
-    out = Path(out)
     if workers < 1:
         raise InputError(f"--workers {workers}: must be ≥ 1")
-    if not out.parent.is_dir():
-        raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    out = folder_must_exist(out)
     journal = journal_path(out)
     stored = Stored(signals=store_signals, phases=store_phases)
     identity = f"{config.digest} {stored.identity}\n"
@@ -462,16 +456,15 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
             print(f"reused {reused} samples of {reuse} (one chunk simulated again: identical)", file=sys.stderr)
     saved = _journal_chunks(journal, config)
     # The HDF5 file is rebuilt from the journal: after a crash it may be damaged anywhere.
-    tmp = out.with_name(f".{out.name}.building")
-    create(tmp, config, stored)
-    with h5py.File(tmp, "r+") as f:
-        for number, path in sorted(saved.items()):
-            try:
-                write_chunk(f, config, number, _load_chunk(path))
-            except (OSError, ValueError, KeyError):  # a chunk file cut short by the crash: redo it
-                path.unlink(missing_ok=True)
-                del saved[number]
-    os.replace(tmp, out)
+    with written_whole(out) as building:
+        create(building, config, stored)
+        with h5py.File(building, "r+") as f:
+            for number, path in sorted(saved.items()):
+                try:
+                    write_chunk(f, config, number, _load_chunk(path))
+                except (OSError, ValueError, KeyError):  # a chunk file cut short by the crash: redo it
+                    path.unlink(missing_ok=True)
+                    del saved[number]
 
     todo = [n for n in range(config.n_chunks) if n not in saved]
     done_samples = sum(len(config.chunk(n)) for n in saved)

@@ -8,13 +8,13 @@ looks complete; ``complete = True`` is the last attribute written.
 
 from __future__ import annotations
 
-import os
 from importlib import metadata
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from .atomic import folder_must_exist, written_whole
 from .errors import InputError
 from .simulation import SimulationResult
 from .spectra import CHANNEL_UNITS, CHANNELS
@@ -33,12 +33,9 @@ def package_version() -> str:
 def write_run(path: str | Path, result: SimulationResult, crankshaft_name: str, engine_name: str,
               extra_attrs: dict | None = None) -> Path:
     """Write a simulation to ``path`` atomically; returns the path."""
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise InputError(f"--out {path}: folder {path.parent} does not exist")
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with h5py.File(tmp, "w") as f:
+    path = folder_must_exist(path)
+    with written_whole(path) as partial:
+        with h5py.File(partial, "w") as f:
             f.attrs["schema"] = RUN_SCHEMA
             f.attrs["schema_version"] = RUN_SCHEMA_VERSION
             f.attrs["crankcrack_version"] = package_version()
@@ -70,10 +67,6 @@ def write_run(path: str | Path, result: SimulationResult, crankshaft_name: str, 
                 d.dims[0].attach_scale(axis)
             f.create_dataset("switch_times_s", data=result.switch_times_s).attrs["units"] = "s"
             f.attrs["complete"] = True
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import shutil
 import sys
 import time
@@ -28,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import folder_must_exist, written_whole
 from .dataset import OK, dataset_hash, open_dataset, read
 from .errors import InputError
 from .protocol import DatasetConfig, draw_sample
@@ -122,13 +122,8 @@ def _block_file(journal: Path, number: int) -> Path:
 
 
 def _save_block(journal: Path, number: int, sigs: np.ndarray) -> None:
-    final = _block_file(journal, number)
-    tmp = journal / f".{final.name}.tmp"
-    with open(tmp, "wb") as fh:
+    with written_whole(_block_file(journal, number), durable=True) as partial, open(partial, "wb") as fh:
         np.save(fh, sigs)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, final)
 
 
 def _journaled(journal: Path, plan: SignaturePlan) -> dict[int, np.ndarray]:
@@ -163,11 +158,9 @@ def make_signatures(data: str | Path, config: DatasetConfig, out: str | Path, mi
     (or finish a killed run of the same command); returns a summary."""
     from tqdm import tqdm
 
-    out = Path(out)
     if workers < 1:
         raise InputError(f"--workers {workers}: must be ≥ 1")
-    if not out.parent.is_dir():
-        raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    out = folder_must_exist(out)
     plan, config = plan_signatures(data, config, min_depth, max_depth)
     journal = journal_path(out)
     summary = {"out": str(out), "data": str(data), "dataset_sha256": plan.dataset_sha256, "signatures": int(plan.rows.size),
@@ -202,14 +195,10 @@ def make_signatures(data: str | Path, config: DatasetConfig, out: str | Path, mi
     finally:
         bar.close()
     signatures = np.concatenate([blocks[n] for n in range(plan.n_blocks)])
-    tmp = out.with_name(f".{out.name}.building.npz")
-    with open(tmp, "wb") as fh:
+    with written_whole(out, durable=True) as partial, open(partial, "wb") as fh:
         np.savez(fh, format=np.array(FORMAT), rows=plan.rows.astype(np.int64), signatures=signatures,
                  min_depth=np.array(plan.min_depth), max_depth=np.array(plan.max_depth), seed=np.array(-1),
                  dataset_sha256=np.array(plan.dataset_sha256))
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, out)
     shutil.rmtree(journal)
     return {**summary, "already_complete": False, "simulated_this_run": int(plan.rows.size - done),
             "seconds": time.perf_counter() - started}

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import written_whole
 from .errors import InputError
 from .sections import Material
 
@@ -439,10 +440,9 @@ def _load_cached(cache: Path, key: dict):
 
 
 def _save_cached(cache: Path, key: dict, result) -> None:
-    tmp = cache.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"key": key, "modes": [
-        {"frequencies_hz": m.frequencies_hz.tolist(), "kinds": m.kinds, "n_nodes": m.n_nodes} for m in result]}))
-    os.replace(tmp, cache)
+    with written_whole(cache) as partial:
+        partial.write_text(json.dumps({"key": key, "modes": [
+            {"frequencies_hz": m.frequencies_hz.tolist(), "kinds": m.kinds, "n_nodes": m.n_nodes} for m in result]}))
 
 
 def _run_ccx_modes(workdir: Path, run: str, coords, tets, material: Material, n_modes: int, print_nodes,
@@ -678,9 +678,8 @@ def _cached_section_modes(cache: Path, key: dict, solve) -> tuple[SolidSectionMo
     short = np.vectorize(lambda v: float(f"{v:.7g}"), otypes=[float])
     rows = [{"frequencies_hz": short(m.frequencies_hz).tolist(), "motions": short(m.motions).tolist(),
              "misfit": short(m.misfit).tolist(), "n_nodes": m.n_nodes} for m in solve()]
-    tmp = cache.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"key": key, **rows[0]} if len(rows) == 1 else {"key": key, "modes": rows}))
-    os.replace(tmp, cache)
+    with written_whole(cache) as partial:
+        partial.write_text(json.dumps({"key": key, **rows[0]} if len(rows) == 1 else {"key": key, "modes": rows}))
     return read()  # what a rerun will read, so the first run and the cached ones agree to the bit
 
 

@@ -62,6 +62,7 @@ def evaluated(tiny_run, learnable, tmp_path_factory):
 
 def test_model_report_executes_on_smoke_data(evaluated, tmp_path, capsys):
     model, eval_dir = evaluated
+    (tmp_path / "reports").mkdir()  # an output file goes into a folder that exists (simulate/atomic.py)
     html = tmp_path / "reports" / "model_report.html"
     assert main(["report", "model", "--model", str(model), "--eval", str(eval_dir), "--out", str(html), "--quiet"]) == 0
     assert str(html.resolve()) in capsys.readouterr().out
@@ -124,6 +125,8 @@ def test_a_failing_cell_is_one_error_naming_the_cell_and_leaves_no_html(tmp_path
      "notebook nothere.ipynb: not found"),
     (["report", "physics", "--notebook", "INPUTS/table3.json", "--reuse-inputs", "--inputs", "INPUTS", "--out", "r.html"],
      "notebook INPUTS/table3.json: not a readable Jupyter notebook"),
+    (["report", "physics", "--inputs", "INPUTS", "--out", "missing/r.html"],  # refused before the physics runs
+     "--out missing/r.html: folder missing does not exist"),
 ])
 def test_report_bad_input_is_one_line_exit_2(argv, message, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)

@@ -32,3 +32,34 @@ def test_save_figure_writes_the_format_of_its_suffix(tmp_path):
     plt.close(fig)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and b"<svg" in svg.read_bytes()[:400]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "a.svg"]
+
+
+def test_a_durable_file_reaches_the_disk_before_its_name(tmp_path, monkeypatch):
+    """durable=True: the partial file is fsynced, then renamed; a plain write is not fsynced."""
+    import os
+
+    import numpy as np
+
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(os, "fsync", lambda fd: (events.append("fsync"), real_fsync(fd))[1])
+    monkeypatch.setattr(os, "replace", lambda a, b: (events.append("replace"), real_replace(a, b))[1])
+    path = tmp_path / "chunk_0000001.npz"
+    with written_whole(path, durable=True) as partial, open(partial, "wb") as fh:
+        np.savez(fh, a=np.arange(3))
+        assert list(tmp_path.glob("chunk_*.npz")) == []  # a journal reader never sees the partial
+    assert events == ["fsync", "replace"]
+    assert np.array_equal(np.load(path)["a"], np.arange(3)) and [p.name for p in tmp_path.iterdir()] == [path.name]
+    events.clear()
+    with written_whole(tmp_path / "plain.txt") as partial:
+        partial.write_text("x")
+    assert events == ["replace"]
+
+
+def test_an_output_file_needs_its_folder(tmp_path):
+    from simulate.atomic import folder_must_exist
+    from simulate.errors import InputError
+
+    assert folder_must_exist(tmp_path / "a.h5") == tmp_path / "a.h5"
+    with pytest.raises(InputError, match=r"^--plot .*missing/a\.png: folder .*missing does not exist$"):
+        folder_must_exist(tmp_path / "missing" / "a.png", "--plot")

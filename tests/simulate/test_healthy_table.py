@@ -92,7 +92,9 @@ def test_saved_table_round_trips_and_foreign_files_are_refused(table_and_config,
     save_table(table, path)
     again = load_table(path)
     assert again.sha256 == table.sha256 and again.channels == table.channels
-    assert not list(tmp_path.glob("*.partial*"))
+    assert [p.name for p in tmp_path.iterdir()] == ["t.npz"]  # no partial file left beside it
+    with pytest.raises(InputError, match=r"^--out .*missing/t\.npz: folder .*missing does not exist$"):
+        save_table(table, tmp_path / "missing" / "t.npz")
     np.savez(tmp_path / "foreign.npz", a=np.zeros(3))
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     truncated = tmp_path / "cut.npz"
@@ -103,3 +105,15 @@ def test_saved_table_round_trips_and_foreign_files_are_refused(table_and_config,
         with pytest.raises(InputError, match=words) as info:
             load_table(bad)
         assert "\n" not in str(info.value)
+
+
+def test_the_command_refuses_a_missing_out_folder_before_simulating(tmp_path, capsys, monkeypatch):
+    from simulate import healthy_table
+    from simulate.cli import main
+
+    config = tmp_path / "smoke.toml"
+    config.write_text(SMOKE.replace('"../crankshafts/', f'"{ROOT}/data/crankshafts/'))
+    monkeypatch.setattr(healthy_table, "build_healthy_table", lambda *a, **k: pytest.fail("simulated first"))
+    assert main(["healthy-table", str(config), "--out", str(tmp_path / "missing" / "t.npz")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--out" in err and "folder" in err and "does not exist" in err and "\n" not in err

@@ -370,7 +370,7 @@ def test_section_modes_cache_reuses_only_the_same_inputs(tmp_path, count):
     cache = tmp_path / "modes.json"
     first = _cached_section_modes(cache, {"mesh": [0.01], "n_modes": 4}, solve)
     again = _cached_section_modes(cache, {"mesh": [0.01], "n_modes": 4}, solve)
-    assert len(calls) == 1 and len(again) == count and not list(tmp_path.glob("*.tmp"))
+    assert len(calls) == 1 and len(again) == count and [p.name for p in tmp_path.iterdir()] == ["modes.json"]
     for a, b in zip(first, again):
         assert np.array_equal(a.frequencies_hz, b.frequencies_hz) and np.array_equal(a.motions, b.motions)
         assert np.array_equal(a.misfit, b.misfit) and a.n_nodes == b.n_nodes
