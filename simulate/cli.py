@@ -1023,8 +1023,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="insist on finishing an interrupted run (rerunning the command also resumes)")
     p.add_argument("--store-signals", action="store_true", help="also keep each sample's analysed cycle")
-    p.add_argument("--store-phases", action="store_true",
-                   help="also keep the phase of every noisy line (spectra_phase; the spectra are the same bits)")
+    p.add_argument("--store-phases", action=argparse.BooleanOptionalAction, default=True,
+                   help="keep the phase of every noisy line (spectra_phase; the spectra are the same bits), which "
+                        "the default training config reads; --no-store-phases: amplitudes only, about half the file")
     p.add_argument("--samples", type=_positive_int, metavar="N",
                    help="only the protocol's first N samples (identical to those of the full run)")
     p.add_argument("--reuse", metavar="PRIOR.h5",

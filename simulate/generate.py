@@ -391,11 +391,13 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
 
 def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
              resume: bool = False, store_signals: bool = False, progress: bool = True,
-             reuse: str | Path | None = None, store_phases: bool = False) -> dict:
+             reuse: str | Path | None = None, store_phases: bool = True) -> dict:
     """Make (or finish) the dataset file ``out``; returns a summary (see the module docstring).
 
     ``store_signals``/``store_phases``: keep each sample's clean analysed cycle / the phase of
     every noisy line too (simulate.dataset.Stored); neither changes the other datasets' bits.
+    Phases are kept by default because the shipped training config reads them
+    (``phase_inputs = "crank_angle"``); ``store_phases=False`` makes an amplitude-only file.
 
     ``reuse``: a complete earlier file of the same protocol (e.g. a ``--samples`` prefix) whose
     samples are copied instead of simulated again (:func:`reuse_chunks`)."""

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from simulate.cli import main
-from simulate.dataset import FAILED, OK, open_dataset, read
+from simulate.dataset import FAILED, OK, Stored, open_dataset, read
 from simulate.errors import InputError
 from simulate.generate import add_noise, generate, journal_path
 from simulate.protocol import load_config
@@ -199,7 +199,7 @@ def test_resume_refuses_a_journal_that_this_code_does_not_reproduce(smoke_config
     _, arrays = gen.simulate_chunk(smoke_config, 0)
     arrays["spectra"] = np.nextafter(arrays["spectra"], np.inf)  # one ulp: another code's rounding
     gen._save_chunk(journal, 0, arrays)
-    cmd = ["generate", str(SMOKE), "--out", str(out), "--workers", "1", "--quiet"]
+    cmd = ["generate", str(SMOKE), "--out", str(out), "--workers", "1", "--quiet", "--no-store-phases"]  # as journaled
     assert main(cmd) == 2
     err = capsys.readouterr().err.strip()
     assert "chunk 0 simulated again gives other spectra" in err and "\n" not in err
@@ -333,9 +333,10 @@ def test_reuse_takes_the_chunks_of_an_unfinished_run(serial_run, tmp_path, capsy
     running = tmp_path / "running.h5"
     journal = journal_path(running)
     journal.mkdir()
-    (journal / gen._JOURNAL_ID).write_text(f"{config.digest} signals=0\n")
+    stored = Stored(phases=True)  # generate's default
+    (journal / gen._JOURNAL_ID).write_text(f"{config.digest} {stored.identity}\n")
     for n in (0, 1):
-        gen._save_chunk(journal, n, gen.simulate_chunk(config, n)[1])
+        gen._save_chunk(journal, n, gen.simulate_chunk(config, n, stored)[1])
     simulated = []
     real = gen.simulate_chunk
     monkeypatch.setattr(gen, "simulate_chunk", lambda c, n, s=False: simulated.append(n) or real(c, n, s))
@@ -347,7 +348,7 @@ def test_reuse_takes_the_chunks_of_an_unfinished_run(serial_run, tmp_path, capsy
     assert_identical(contents(prefix), {key: value[:8] for key, value in full.items()})
     assert sorted(p.name for p in journal.glob("chunk_*.npz")) == ["chunk_0000000.npz", "chunk_0000001.npz"]
     # an unfinished run of another sample count (here: a --samples 4 run) is refused in one line
-    (journal / gen._JOURNAL_ID).write_text(f"{dataclasses.replace(config, samples=4).digest} signals=0\n")
+    (journal / gen._JOURNAL_ID).write_text(f"{dataclasses.replace(config, samples=4).digest} {stored.identity}\n")
     assert main(["generate", str(SMOKE), "--samples", "8", "--out", str(tmp_path / "x.h5"), "--reuse",
                  str(running), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
@@ -364,7 +365,7 @@ def test_reuse_takes_the_chunks_of_an_unfinished_run(serial_run, tmp_path, capsy
     assert_identical(contents(tmp_path / "y.h5"), {key: value[:8] for key, value in full.items()})
     with h5py.File(running, "w") as f:  # a count the journal's identity does not confirm is no help
         f.attrs["n_samples"] = 12
-    (journal / gen._JOURNAL_ID).write_text(f"{dataclasses.replace(config, samples=5).digest} signals=0\n")
+    (journal / gen._JOURNAL_ID).write_text(f"{dataclasses.replace(config, samples=5).digest} {stored.identity}\n")
     assert main(["generate", str(SMOKE), "--samples", "8", "--out", str(tmp_path / "z.h5"), "--reuse",
                  str(running), "--quiet"]) == 2
     assert "its unfinished run" in capsys.readouterr().err
@@ -460,13 +461,17 @@ def test_store_phases_keeps_the_spectra_and_holds_the_noisy_phasors(serial_run, 
 
 def test_store_phases_is_part_of_a_runs_identity(serial_run, tmp_path, capsys):
     out = tmp_path / "p.h5"
-    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet", "--store-phases"]) == 0
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet"]) == 0
+    with h5py.File(out, "r") as f:  # phases by default: the shipped training config reads them
+        assert f.attrs["store_phases"] and "spectra_phase" in f
     capsys.readouterr()
     grown = tmp_path / "grown.h5"
-    assert main(["generate", str(SMOKE), "--out", str(grown), "--reuse", str(out), "--quiet"]) == 2
+    assert main(["generate", str(SMOKE), "--out", str(grown), "--reuse", str(out), "--quiet", "--no-store-phases"]) == 2
     assert "--store-phases setting differs" in capsys.readouterr().err
-    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet"]) == 2
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet", "--no-store-phases"]) == 2
     assert "made with another --store-signals/--store-phases setting" in capsys.readouterr().err
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet", "--store-phases"]) == 0
+    assert "already complete" in capsys.readouterr().out
 
 
 def test_sample_signature_is_the_cracked_lines_minus_the_same_engine_uncracked(smoke_config):
