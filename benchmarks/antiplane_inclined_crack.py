@@ -9,12 +9,16 @@ that simulate/crack.py carries as INCLINED_MODE3_FACTOR (≈ 10 s per depth):
     python benchmarks/antiplane_inclined_crack.py
 """
 
+import argparse
+
 import numpy as np
 
 from simulate.antiplane import inclined_mode3_factor
 from simulate.crack import INCLINED_MODE3_DEPTHS, INCLINED_MODE3_FACTOR
 
 if __name__ == "__main__":
+    # no options: --help prints the docstring instead of starting the study
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     print("a/h     kappa_III (FE)   table   fine mesh (half sizes)")
     for r, tab in zip(INCLINED_MODE3_DEPTHS, INCLINED_MODE3_FACTOR):
         k = inclined_mode3_factor(r)

@@ -7,6 +7,7 @@ matrices (what a naive `scipy.linalg.eigh(K, M)` costs), with their ratio. Targe
     OMP_NUM_THREADS=1 python benchmarks/bench_modes.py
 """
 
+import argparse
 import os
 
 # One core, as the issue asks; must be set before numpy loads its BLAS.
@@ -54,4 +55,6 @@ def main():
 
 
 if __name__ == "__main__":
+    # no options: --help prints the docstring instead of starting the study
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

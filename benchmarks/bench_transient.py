@@ -8,6 +8,7 @@ Target ≤ 0.1 µs/step/DOF. Single-threaded BLAS, as on a laptop core.
     python benchmarks/bench_transient.py
 """
 
+import argparse
 import os
 
 for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
@@ -64,4 +65,6 @@ def main():
 
 
 if __name__ == "__main__":
+    # no options: --help prints the docstring instead of starting the study
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

@@ -11,6 +11,7 @@ For each form, the paper crankshaft at 1,500 rpm, 40 harmonics:
     OMP_NUM_THREADS=1 python benchmarks/closed_element_solvers.py      # ~2 min
 """
 
+import argparse
 from dataclasses import replace
 from pathlib import Path
 
@@ -57,4 +58,6 @@ def main():
 
 
 if __name__ == "__main__":
+    # no options: --help prints the docstring instead of starting the study
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

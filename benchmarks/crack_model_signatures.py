@@ -11,6 +11,7 @@ the reference solver (8 cycles, 6 discarded).
     python benchmarks/crack_model_signatures.py [--reference]
 """
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -52,4 +53,8 @@ def main():
 
 
 if __name__ == "__main__":
+    # --help prints the docstring instead of starting the study; main() reads --reference itself
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--reference", action="store_true", help="the reference solver instead of the fast one")
+    p.parse_args()
     main()

@@ -21,6 +21,7 @@ every load. It prints beam-drop ÷ solid-drop ratios against the committed Calcu
     python benchmarks/crack_tractions_study.py
 """
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -213,4 +214,6 @@ def main():
 
 
 if __name__ == "__main__":
+    # no options: --help prints the docstring instead of starting the study
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     main()

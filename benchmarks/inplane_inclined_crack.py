@@ -11,12 +11,16 @@ again on a mesh twice as fine):
     python benchmarks/inplane_inclined_crack.py
 """
 
+import argparse
+
 import numpy as np
 
 import simulate.crack as cr
 from simulate.inplane import strip_inplane_factors
 
 if __name__ == "__main__":
+    # no options: --help prints the docstring instead of starting the study
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     for angle, depths, table, name in ((45.0, cr.INCLINED_MODE3_DEPTHS, cr.STRIP_INPLANE_FACTORS_45, "45"),
                                        (0.0, cr.STRIP_INPLANE_DEPTHS_0, cr.STRIP_INPLANE_FACTORS_0, "0")):
         print(f"{angle:g}°: a/h   R_N (FE)  R_M (FE)   table R_N  R_M", flush=True)

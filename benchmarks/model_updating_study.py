@@ -151,7 +151,7 @@ def _job(args):
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("--records", type=int, default=24, help="half healthy, half cracked below 10% (first of each)")
+    p.add_argument("--records", type=int, default=24, help="half healthy, half cracked below 10%% (first of each)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--config", default=str(CONFIG), help="the protocol the records are drawn from")
     p.add_argument("--start", choices=("nominal", "nearest"), default="nominal")

@@ -23,6 +23,7 @@ simulate/crack.py carries as ROTATION_RESTRAINT_F (the "restrained" crack model;
     python benchmarks/xy_rotation_restraint.py [mindlin|kirchhoff|solid3d|table]
 """
 
+import argparse
 import json
 import math
 import sys
@@ -217,4 +218,8 @@ def main():
 
 
 if __name__ == "__main__":
+    # --help prints the docstring instead of starting the study; MODE above reads the same argument
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mode", nargs="?", default="mindlin", choices=("mindlin", "kirchhoff", "solid3d", "table"))
+    p.parse_args()
     main()
