@@ -186,9 +186,13 @@ def fit_speed(signals, fs: float, rpm: float, channels, half_orders: int, from_s
     if math.isnan(at_rpm):
         return rpm, math.nan
 
+    # Every stage stays inside the window: a record far off --rpm (the wrong tachometer channel,
+    # another engine order) would otherwise be "fitted" up to a few tenths of a percent past it.
+    low, high = rpm * (1.0 - SPEED_SEARCH), rpm * (1.0 + SPEED_SEARCH)
+
     def scan(centre, half_width, cap):
         step = 0.25 / (half_orders * min(cycles(rpm), cap))
-        grid = centre * (1.0 + np.arange(-half_width, half_width + 0.5 * step, step))
+        grid = np.clip(centre * (1.0 + np.arange(-half_width, half_width + 0.5 * step, step)), low, high)
         values = np.array([share(r, cap) for r in grid])
         values = np.where(np.isnan(values), -1.0, values)
         return float(grid[int(np.argmax(values))]), step, grid, values
@@ -196,8 +200,8 @@ def fit_speed(signals, fs: float, rpm: float, channels, half_orders: int, from_s
     coarse, coarse_step, _, _ = scan(rpm, SPEED_SEARCH, 2)
     best, step, grid, values = scan(coarse, 2 * coarse_step, SPEED_FIT_CYCLES)
     candidates = [(float(v), float(r)) for v, r in zip(values, grid)]
-    fit = minimize_scalar(lambda r: -share(r), bounds=(best * (1 - step), best * (1 + step)), method="bounded",
-                          options={"xatol": rpm * step * 1e-3})
+    fit = minimize_scalar(lambda r: -share(r), bounds=(max(low, best * (1 - step)), min(high, best * (1 + step))),
+                          method="bounded", options={"xatol": rpm * step * 1e-3})
     candidates.append((float(-fit.fun), float(fit.x)))
     top = max(v for v, _ in candidates)
     if at_rpm >= top - FIT_TIE:

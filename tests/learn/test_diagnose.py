@@ -186,6 +186,11 @@ def test_a_tachometer_half_a_percent_off_still_reads_the_generators_lines(learna
     assert fit_speed(signals, fs, rpm, CHANNELS, lines.shape[1]) == (rpm, pytest.approx(1.0, abs=1e-9))
     one = {c: v[: sig.shape[1] + 10] for c, v in signals.items()}  # a single cycle: nothing to fit
     assert fit_speed(one, fs, reported, CHANNELS, lines.shape[1])[0] == reported
+    # A record 3% off --rpm: the fit stays in its ±1% window (its lines then hold little energy,
+    # which diagnose warns of) instead of reaching past it toward the record's speed.
+    for off in (1.03, 0.97):
+        fitted, share = fit_speed(signals, fs, rpm * off, CHANNELS, lines.shape[1])
+        assert abs(fitted / (rpm * off) - 1) <= 0.01 + 1e-12 and share < 0.9
 
 
 def test_diagnose_warns_of_a_tachometer_off_and_of_a_record_off_every_speed(model, learnable, tmp_path, capsys):
