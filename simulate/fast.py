@@ -1006,8 +1006,9 @@ def steady_response(setup: FastSetup, load, hysteresis_relative: float, cycle_s:
     series must lie in the span the setup's basis was corrected for)."""
     reduced = setup.reduced
     ss = state_space(reduced, setup.eigen, load)
-    k_steps = math.ceil(cycle_s / fast.check_step_s - 1e-9)
-    dt = cycle_s / k_steps
+    from .loads import cycle_grid
+
+    dt, k_steps = cycle_grid(cycle_s, fast.check_step_s)
     if 2 * band >= k_steps:
         raise InputError(f"band of {band} half-orders exceeds the Nyquist frequency of the {dt:.3g} s grid")
     g_grid = _on_grid(ss.g_hat, k_steps)

@@ -68,6 +68,25 @@ class OperatingPoint:
         return self.band_half_orders if self.harmonics is None else self.harmonics
 
 
+# Steps of one engine cycle's grid beyond which a run does not fit a laptop's memory: the fast
+# solver keeps its particular solution and outputs on the grid, the reference records its analysed
+# cycles. 4 million steps is an engine cycle at 3 rpm on the fast solver's 10 µs grid, 6 rpm at the
+# reference's 5 µs: far below any running engine (cranking is ~200 rpm).
+MAX_STEPS_PER_CYCLE = 4_000_000
+
+
+def cycle_grid(cycle_s: float, max_step_s: float) -> tuple[float, int]:
+    """The largest step ≤ ``max_step_s`` (s) that divides one engine cycle of ``cycle_s`` (s)
+    exactly (no spectral leakage), and the steps per cycle; a one-line InputError naming the speed
+    where the grid would exceed MAX_STEPS_PER_CYCLE (before anything is allocated)."""
+    steps = math.ceil(cycle_s / max_step_s - 1e-9)
+    if steps > MAX_STEPS_PER_CYCLE:
+        raise InputError(f"speed_rpm = {120.0 / cycle_s:g}: one engine cycle ({cycle_s:g} s) is {steps:,} steps of "
+                         f"{max_step_s:g} s, more than the {MAX_STEPS_PER_CYCLE:,} a run holds in memory; the lowest "
+                         f"speed at this step is {120.0 / (MAX_STEPS_PER_CYCLE * max_step_s):.3g} rpm")
+    return cycle_s / steps, steps
+
+
 @dataclass(frozen=True, eq=False)
 class HarmonicLoad:
     """F(t) = static + Re(coefficients · e^{i n ω t/2}) on ``dofs`` (n = 1..N)."""

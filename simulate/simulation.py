@@ -19,7 +19,7 @@ from .damping import DampingSpec, damping_matrix, rayleigh_coefficients, rayleig
 from .engine import Engine
 from .errors import InputError
 from .harmonic import linear_steady_state
-from .loads import HarmonicLoad, OperatingPoint, engine_load
+from .loads import HarmonicLoad, OperatingPoint, cycle_grid, engine_load
 from .mesh import build_mesh
 from .spectra import (CHANNELS, PAPER_IN_BAND, crack_index, fixed_frame_bending, order_spectrum,
                       steady_state_error)
@@ -117,8 +117,7 @@ class SimulationResult:
 
 def time_grid(point: OperatingPoint, settings: SolverSettings) -> tuple[float, int]:
     """Largest step ≤ max_time_step_s that divides one cycle exactly (no spectral leakage)."""
-    steps = math.ceil(point.cycle_s / settings.max_time_step_s - 1e-9)
-    return point.cycle_s / steps, steps
+    return cycle_grid(point.cycle_s, settings.max_time_step_s)
 
 
 @dataclass(frozen=True, eq=False)

@@ -80,6 +80,19 @@ def test_operating_point_rejects_bad_speed():
             OperatingPoint(rpm)
 
 
+def test_cycle_grid_divides_the_cycle_and_refuses_a_grid_no_run_holds():
+    from simulate.loads import MAX_STEPS_PER_CYCLE, cycle_grid
+
+    for rpm, step in ((600.0, 5e-6), (1500.0, 1e-5), (2931.8, 1e-5), (3000.0, 5e-6)):
+        cycle = OperatingPoint(rpm).cycle_s
+        dt, n = cycle_grid(cycle, step)
+        assert dt <= step and n * dt == pytest.approx(cycle, rel=1e-15) and (n - 1) * step < cycle
+    lowest = 120.0 / (MAX_STEPS_PER_CYCLE * 1e-5)  # 3 rpm on the fast solver's 10 µs grid
+    assert cycle_grid(OperatingPoint(lowest).cycle_s, 1e-5)[1] == MAX_STEPS_PER_CYCLE
+    with pytest.raises(InputError, match=r"^speed_rpm = 2\.9: .* the lowest speed at this step is 3 rpm$"):
+        cycle_grid(OperatingPoint(2.9).cycle_s, 1e-5)
+
+
 def test_per_cylinder_combustion(setup):
     """Cylinder scatter and misfire (issue 6): identical settings reproduce the paper's load, and
     the total torque of four identical cylinders holds only harmonics n ≡ 0 (mod 4) (T6.5) —
