@@ -222,22 +222,32 @@ def _cmd_modes(args) -> int:
 # ----------------------------------------------------------------------------- crack-sweep
 
 
+MAX_DEPTHS = 1000  # each depth is a modal analysis (crack-sweep) or a solid FE run (validate-crack)
+
+
 def parse_depths(text: str) -> list[float]:
-    """``START:STOP:STEP`` (STOP included) or a comma list ``0,0.1,0.2``."""
+    """``START:STOP:STEP`` (STOP included) or a comma list ``0,0.1,0.2``; at most MAX_DEPTHS."""
     try:
         if ":" in text:
             start, stop, step = (float(x) for x in text.split(":"))
             if not step > 0 or stop < start:
                 raise ValueError
             n = int(np.floor((stop - start) / step + 1e-9))
+            if n + 1 > MAX_DEPTHS:  # before the list is built: 0:0.6:1e-9 would be 600 million depths
+                raise InputError(f"--depths {text!r}: {n + 1:,} depths; at most {MAX_DEPTHS:,} (each one is a "
+                                 "modal analysis or a solid FE run)")
             values = [start + i * step for i in range(n + 1)]
         else:
             values = [float(x) for x in text.split(",") if x.strip()]
+    except InputError:
+        raise
     except ValueError:
         raise InputError(f"--depths {text!r}: expected START:STOP:STEP (e.g. 0:0.6:0.05) or a "
                          "comma list") from None
     if not values or not all(np.isfinite(values)):
         raise InputError(f"--depths {text!r}: no finite depths")
+    if len(values) > MAX_DEPTHS:
+        raise InputError(f"--depths: {len(values):,} depths; at most {MAX_DEPTHS:,}")
     return [round(v, 12) for v in values]
 
 

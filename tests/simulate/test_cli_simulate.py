@@ -202,6 +202,10 @@ def test_crack_sweep_bad_depths(capsys):
     assert "a pin element" in capsys.readouterr().err
     assert main(["crack-sweep", "--crankshaft", SINGLE, "--crack-element", "5", "--depths", "a:b"]) == 2
     assert "--depths" in capsys.readouterr().err
+    for grid in ("0:0.6:1e-9", ",".join(["0.1"] * 1001)):  # 600 million modal analyses, or a thousand and one
+        assert main(["crack-sweep", "--crankshaft", SINGLE, "--crack-element", "5", "--depths", grid]) == 2
+        err = capsys.readouterr().err
+        assert "depths; at most 1,000" in err and err.count("\n") == 1
 
 
 def test_modes_with_open_crack(capsys):
