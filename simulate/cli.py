@@ -103,6 +103,9 @@ def _open_crack_model(mesh, supports, crack):
     return dataclasses.replace(model, stiffness=model.stiffness_open)
 
 
+MAX_REFINE = 1000
+
+
 def run_modes(crankshaft: str | Path, supports: str | None = None, count: int = 10,
               refine: int = 1, compare_paper: bool = False, crack=None) -> dict:
     """Modal analysis of a crankshaft file; returns the ``--json`` object of ``crankcrack modes``.
@@ -115,6 +118,9 @@ def run_modes(crankshaft: str | Path, supports: str | None = None, count: int = 
 
     crank = load_crankshaft(crankshaft)
     supports = _supports_for(crank, supports, crankshaft)
+    if refine > MAX_REFINE:
+        raise InputError(f"--refine {refine}: at most {MAX_REFINE} (--refine 500 is 228,006 dof, 12 s and 0.6 GB; "
+                         "memory and time grow with R)")
     if crack is not None and refine != 1:
         raise InputError("--crack and --refine: element numbers refer to the unrefined mesh; "
                          "use one or the other")

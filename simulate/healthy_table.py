@@ -112,12 +112,18 @@ def _protocol_hash(config) -> str:
     return h.hexdigest()
 
 
+MAX_TABLE_POINTS = 100_000  # the default grid is a few thousand
+
+
 def _grid(config, rpm_step: float, pressure_step_mpa: float) -> tuple[np.ndarray, np.ndarray]:
     lo = config.rpm_range[0] * (1 - config.rpm_jitter) * (1 - rpm_step)
     hi = config.rpm_range[1] * (1 + config.rpm_jitter) * (1 + rpm_step)
     n = int(math.ceil(math.log(hi / lo) / math.log1p(rpm_step))) + 1
     p_lo, p_hi = (x / 1e6 for x in config.peak_pressure_range_pa)
     m = max(2, int(math.ceil((p_hi - p_lo) / pressure_step_mpa - 1e-9)) + 1)
+    if n * m > MAX_TABLE_POINTS:  # before the grid is built: each point is a simulation
+        raise InputError(f"healthy table: rpm step {rpm_step:g} × pressure step {pressure_step_mpa:g} MPa make "
+                         f"{n:,} × {m:,} = {n * m:,} simulations; at most {MAX_TABLE_POINTS:,} (about 3 hours on 2 cores)")
     return lo * (1 + rpm_step) ** np.arange(n), np.linspace(p_lo, p_lo + (m - 1) * pressure_step_mpa, m)
 
 

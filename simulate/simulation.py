@@ -115,6 +115,11 @@ class SimulationResult:
         return {k: ("none" if v is None else v) for k, v in out.items()}
 
 
+# Analysed steps the reference records (each output row float64, and the run file's six channels):
+# 20 million is a 100-cycle record at 600 rpm and 5 µs, ~1 GB in the run file.
+MAX_RECORDED_STEPS = 20_000_000
+
+
 def time_grid(point: OperatingPoint, settings: SolverSettings) -> tuple[float, int]:
     """Largest step ≤ max_time_step_s that divides one cycle exactly (no spectral leakage)."""
     return cycle_grid(point.cycle_s, settings.max_time_step_s)
@@ -232,6 +237,11 @@ def run_simulation(crankshaft: Crankshaft, engine: Engine, point: OperatingPoint
     prepared = prepare(crankshaft, engine, point, crack, settings)
     dt, per_cycle = time_grid(point, settings)
     n_steps = settings.cycles * per_cycle
+    if settings.analysed_cycles * per_cycle > MAX_RECORDED_STEPS:  # the record is (steps, outputs) float64
+        most = settings.discard_cycles + MAX_RECORDED_STEPS // per_cycle
+        raise InputError(f"cycles = {settings.cycles}: {settings.analysed_cycles} analysed cycles of {per_cycle:,} "
+                         f"steps are more than the {MAX_RECORDED_STEPS:,} recorded steps a run holds in memory "
+                         f"(at most {most} cycles at this speed and step)")
     if 2 * point.band_half_orders * settings.analysed_cycles >= settings.analysed_cycles * per_cycle:
         raise InputError(f"band of {point.band_half_orders} half-orders exceeds the Nyquist "
                          f"frequency of the {dt:.3g} s step")

@@ -82,6 +82,9 @@ def test_bad_option_values_are_one_line(capsys):
     with pytest.raises(SystemExit):
         main(["modes", "--crankshaft", PAPER, "--supports", "springs"])
     assert "--supports" in capsys.readouterr().err
+    assert main(["modes", "--crankshaft", PAPER, "--refine", "100000"]) == 2  # 45 million dof: refused, not begun
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--refine 100000: at most 1000" in err
 
 
 def test_bearings_requested_on_a_shaft_without_bearings(capsys):

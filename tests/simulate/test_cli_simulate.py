@@ -113,6 +113,7 @@ def test_simulate_pair_band_finds_the_switches_a_grid_step_hides(tmp_path, capsy
     (["--rpm", "nan"], "--rpm"),
     (["--rpm", "0.001"], "speed_rpm = 0.001: one engine cycle (120000 s) is 12,000,000,000 steps"),  # not 179 GiB
     (["--rpm", "0.001", "--solver", "reference"], "speed_rpm = 0.001: one engine cycle"),
+    (["--rpm", "1500", "--solver", "reference", "--cycles", "100000000"], "cycles = 100000000: 99999994 analysed cycles"),  # not 46.6 TiB
     (["--rpm", "1500", "--cutoff-hz", "-5"], "--cutoff-hz"),
     (["--rpm", "1500", "--solver", "reference", "--cutoff-hz", "80000"], "--cutoff-hz"),
     (["--rpm", "1500", "--pair-band", "-0.1"], "--pair-band"),

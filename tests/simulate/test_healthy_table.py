@@ -107,6 +107,13 @@ def test_saved_table_round_trips_and_foreign_files_are_refused(table_and_config,
         assert "\n" not in str(info.value)
 
 
+def test_a_grid_of_more_points_than_a_table_can_hold_is_refused_before_it_is_built(tmp_path):
+    config = nominal_config(tmp_path)
+    for steps in ({"rpm_step": 1e-9}, {"pressure_step_mpa": 1e-9}):  # a hang, and an out-of-memory kill, before
+        with pytest.raises(InputError, match=r"^healthy table: .* simulations; at most 100,000"):
+            build_healthy_table(config, progress=False, **steps)
+
+
 def test_the_command_refuses_a_missing_out_folder_before_simulating(tmp_path, capsys, monkeypatch):
     from simulate import healthy_table
     from simulate.cli import main
