@@ -31,7 +31,7 @@ from .atomic import folder_must_exist, written_whole
 from .dataset import FAILED, OK, Stored, create, fields, mark_complete, signal_samples, write_chunk
 from .errors import InputError, SolverError
 from .numerics import unpinned_kernels
-from .protocol import DatasetConfig, SampleDraw, band_lines, draw_sample, sample_case
+from .protocol import MAX_SAMPLES, DatasetConfig, SampleDraw, band_lines, draw_sample, sample_case
 from .workers import spawned_results
 
 JOURNAL_SUFFIX = ".journal"
@@ -406,6 +406,8 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
 
     if workers < 1:
         raise InputError(f"--workers {workers}: must be ≥ 1")
+    if config.samples > MAX_SAMPLES:  # a --samples override skips the config's own check
+        raise InputError(f"samples = {config.samples:,}: at most {MAX_SAMPLES:,} in one file")
     out = folder_must_exist(out)
     journal = journal_path(out)
     stored = Stored(signals=store_signals, phases=store_phases)

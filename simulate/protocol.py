@@ -24,7 +24,7 @@ from .batch import Case
 from .crack import CRACK_MODELS, crack_model_options, depth_limit
 from .crankshaft import Crankshaft, load_crankshaft
 from .damping import DampingSpec
-from .engine import Engine, closed_cycle_pressure, load_engine
+from .engine import CYCLE_SAMPLES, Engine, closed_cycle_pressure, load_engine
 from .errors import InputError
 from .fast import FastSettings
 from .loads import Cylinder, OperatingPoint
@@ -33,6 +33,10 @@ from .simulation import SolverSettings
 from .spectra import CHANNELS, PAPER_IN_BAND
 from .tomlread import Table, read_toml
 from .variation import throws, with_bearing_scatter, with_throw_tolerances
+
+# Samples one protocol may ask for: 400 hours of generate on 2 cores at 25,000 an hour, and a
+# file of ~130 GB (the acceptance protocol's 45,000 are 85 minutes).
+MAX_SAMPLES = 10_000_000
 
 WEB_SETS = ("pin_side", "journal_side", "all")
 BASE_DAMPING = DampingSpec()
@@ -144,7 +148,7 @@ def load_config(path: str | Path) -> DatasetConfig:
     where = str(path)
     top = Table(data, "", where)
     seed = top.integer("seed", minimum=0)
-    samples = top.integer("samples", minimum=1)
+    samples = top.integer("samples", minimum=1, maximum=MAX_SAMPLES)
     crank_file = (path.parent / top.text("crankshaft")).resolve()
     crankshaft = load_crankshaft(crank_file)
     engine_key = top.text("engine", "")
@@ -215,7 +219,8 @@ def load_config(path: str | Path) -> DatasetConfig:
     section_tol = tol.number("section", 0.0, minimum=0.0, maximum=0.1)
 
     spec = top.table("spectra", {})
-    half_orders = spec.integer("half_orders", 240, minimum=1)
+    # The engine load's Fourier series resolves CYCLE_SAMPLES/2 half-orders (§6.5); a line above it has no load term.
+    half_orders = spec.integer("half_orders", 240, minimum=1, maximum=CYCLE_SAMPLES // 2)
     channel_list = spec.raw("channels", list(CHANNELS), "a list of channel names")
     if (not isinstance(channel_list, list) or not channel_list
             or any(c not in CHANNELS for c in channel_list) or len(set(channel_list)) != len(channel_list)):

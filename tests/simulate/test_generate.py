@@ -459,6 +459,13 @@ def test_store_phases_keeps_the_spectra_and_holds_the_noisy_phasors(serial_run, 
     assert checked >= 10
 
 
+def test_a_samples_override_beyond_a_files_limit_is_one_line(tmp_path, capsys):
+    assert main(["generate", str(SMOKE), "--out", str(tmp_path / "x.h5"), "--samples", "100000000", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "samples = 100,000,000: at most 10,000,000" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_store_phases_is_part_of_a_runs_identity(serial_run, tmp_path, capsys):
     out = tmp_path / "p.h5"
     assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet"]) == 0

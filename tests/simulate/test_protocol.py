@@ -126,6 +126,8 @@ def test_pin_and_journal_side_webs():
     ('harmonics = "all"', "harmonics = 100", "must be ≤ spectra.half_orders = 80"),
     ('harmonics = "all"', "harmonics = 0", "operating.harmonics"),
     ("half_orders = 80", "half_orders = 0", "spectra.half_orders"),
+    ("half_orders = 80", "half_orders = 10000000", "spectra.half_orders = 10000000: must be ≤ 3600"),  # the load's series
+    ("samples = 12", "samples = 1000000000000", "samples = 1000000000000: must be ≤ 10000000"),  # not 7.3 TiB
     ("snr_db = [20.0, 40.0]", "snr_db = [20.0, nan]", "noise.snr_db"),
     ("peak_pressure_mpa = [4.0, 7.0]", "peak_pressure_mpa = [1.0, 7.0]", "motored peak"),
     ("[tolerances]", "[tolerance]", "tolerance: unknown key"),
