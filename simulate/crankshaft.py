@@ -222,12 +222,15 @@ def _read_sections(t: Table) -> tuple[Section, ...]:
     return tuple(out)
 
 
+MAX_SEGMENT_ELEMENTS = 1000  # elements of one straight run in a file (the paper's runs have 1–4)
+
+
 def _read_segment(t: Table, section_names: set[str], prefix: str = "") -> Segment:
     section = t.text(prefix + "section")
     if section not in section_names:
         raise t.fail(prefix + "section", f"no such section (defined: {', '.join(sorted(section_names))})")
     return Segment(section, t.number(prefix + "length_mm", positive=True) * MM,
-                   t.integer(prefix + "elements", 1))
+                   t.integer(prefix + "elements", 1, maximum=MAX_SEGMENT_ELEMENTS))
 
 
 def _read_webs(t: Table, section_names: set[str]) -> dict[str, tuple[Segment, ...]]:

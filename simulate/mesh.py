@@ -57,10 +57,31 @@ class Mesh:
         return self.elements[number - 1]
 
 
+def crankshaft_elements(crankshaft: Crankshaft) -> int:
+    """Elements of the file's own mesh (refine 1): every shaft member's, web's and pin's."""
+    total = 0
+    for member in crankshaft.members:
+        segments = ((member.segment,) if isinstance(member, ShaftMember)
+                    else (*member.web_out, member.pin, *member.web_in))
+        total += sum(s.elements for s in segments)
+    return total
+
+
+# Elements of one mesh: 40,000 three-node elements are ~480,000 dof, a sparse modal analysis of
+# about a minute and 1.3 GB (--refine 500 of the paper crankshaft: 19,000 elements, 12 s, 0.6 GB).
+MAX_MESH_ELEMENTS = 40_000
+
+
 def build_mesh(crankshaft: Crankshaft, refine: int = 1) -> Mesh:
     """Mesh a crankshaft; ``refine`` splits every element of the file into that many (≥ 1)."""
     if refine < 1:
         raise ValueError("refine must be ≥ 1")
+    from .errors import InputError
+
+    planned = refine * crankshaft_elements(crankshaft)
+    if planned > MAX_MESH_ELEMENTS:  # before anything is built
+        raise InputError(f"mesh: {planned:,} elements ({crankshaft_elements(crankshaft):,} in the file × refine {refine}); "
+                         f"at most {MAX_MESH_ELEMENTS:,} (about 480,000 dof)")
     coords: list[np.ndarray] = [np.zeros(3)]
     elements: list[BeamElement] = []
     positions: dict[str, dict[str, int]] = {}

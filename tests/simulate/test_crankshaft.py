@@ -120,6 +120,9 @@ BAD_CASES = {
     "zero elements": (lambda t: t.replace('length_mm = 40.0\n\n[[bearings]]',
                                           'length_mm = 40.0\nelements = 0\n\n[[bearings]]'),
                       ["members[2].elements", "must be ≥ 1"]),
+    "a hundred million elements in one run": (  # it hung meshing before
+        lambda t: t.replace('length_mm = 40.0\n\n[[bearings]]', 'length_mm = 40.0\nelements = 100000000\n\n[[bearings]]'),
+        ["members[2].elements", "must be ≤ 1000"]),
     "fractional elements": (lambda t: t.replace('length_mm = 40.0\n\n[[bearings]]',
                                                 'length_mm = 40.0\nelements = 1.5\n\n[[bearings]]'),
                             ["members[2].elements", "integer"]),

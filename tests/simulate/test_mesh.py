@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from simulate.crankshaft import load_crankshaft
-from simulate.mesh import build_mesh
+from simulate.errors import InputError
+from simulate.mesh import MAX_MESH_ELEMENTS, build_mesh, crankshaft_elements
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "crankshafts"
 
@@ -70,3 +71,13 @@ def test_single_cylinder_mesh():
     e5 = mesh.element(5)
     assert e5.role == "web" and e5.section == "web_pin_side"
     assert mesh.element(6).role == "pin"
+
+
+def test_a_mesh_beyond_its_element_limit_is_refused_before_it_is_built():
+    crank = load_crankshaft(DATA / "paper_4cyl.toml")
+    assert crankshaft_elements(crank) == len(build_mesh(crank).elements) == 38
+    single = load_crankshaft(DATA / "single_cylinder.toml")
+    assert crankshaft_elements(single) == len(build_mesh(single).elements)
+    most = MAX_MESH_ELEMENTS // 38
+    with pytest.raises(InputError, match=rf"^mesh: {38 * (most + 1):,} elements \(38 in the file × refine {most + 1}\)"):
+        build_mesh(crank, most + 1)
