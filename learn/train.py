@@ -103,7 +103,12 @@ class TrainConfig:
 
 # Far above any network studied (the shipped one: width 32, hidden 128, bottleneck 8), and below
 # the sizes whose weights alone exceed a laptop's memory (width 100,000 asks for 400 GB).
-NETWORK_SIZE_LIMITS = {"width": 1024, "hidden": 16384, "bottleneck": 1024}
+NETWORK_SIZE_LIMITS = {"width": 1024, "hidden": 16384, "bottleneck": 1024, "threads": 256}
+# Upper bounds of the real-valued keys, far above anything trained here (learning rate 2e-3, depth
+# weight 300): past them Adam overflows or the loss is a single term (learning_rate = 1e300 died
+# in torch's float conversion). A run that still diverges is refused by train() itself.
+NUMBER_LIMITS = {"learning_rate": 10.0, "weight_decay": 10.0, "weight_presence": 1e6, "weight_depth": 1e6,
+                 "weight_location": 1e6, "weight_speed_adversary": 1e6}
 
 
 def load_train_config(path, **overrides) -> TrainConfig:
@@ -117,7 +122,7 @@ def load_train_config(path, **overrides) -> TrainConfig:
                                     maximum=NETWORK_SIZE_LIMITS.get(key))
         for key in ("learning_rate", "weight_decay", "weight_presence", "weight_depth", "weight_location", "dropout",
                     "weight_speed_adversary", "noise_augmentation", "signature_transplant", "transplant_rpm_tolerance"):
-            values[key] = t.number(key, getattr(d, key), minimum=0.0)
+            values[key] = t.number(key, getattr(d, key), minimum=0.0, maximum=NUMBER_LIMITS.get(key))
         values["fractions"] = t.numbers("fractions", 3, list(d.fractions), positive=True)
         for key in ("relative_levels", "absolute_levels", "hz_view", "use_rpm", "linear_presence", "depth_per_web",
                     "depth_mixture"):
@@ -342,6 +347,9 @@ def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(
         if "speed" in out_v:  # how much speed the adversary still reads from the features (≈ 1: none)
             parts["speed_mse"] = float(nn.functional.mse_loss(out_v["speed"], tensors[1][vb]))
         history.append({"epoch": epoch + 1, "train_loss": total / seen, "val_loss": float(val_loss), **{f"val_{k}": v for k, v in parts.items()}})
+        if not (math.isfinite(total / seen) and math.isfinite(float(val_loss))):  # no model is written
+            raise InputError(f"training diverged at epoch {epoch + 1} (train loss {total / seen:.3g}, validation "
+                             f"{float(val_loss):.3g}): lower learning_rate (now {cfg.learning_rate:g}) or the loss weights")
         improved = float(val_loss) < best_loss - 1e-6
         if improved:
             best, best_loss, best_epoch, stale = copy.deepcopy(model.state_dict()), float(val_loss), epoch + 1, 0

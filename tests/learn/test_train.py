@@ -326,6 +326,22 @@ def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
     bad_cfg.write_text("width = 100000\n")  # 400 GB of weights: refused before torch tries to allocate them
     assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(bad_cfg)]) == 2
     assert "width = 100000: must be ≤ 1024" in capsys.readouterr().err
+    for line, words in (("threads = 100000", "threads = 100000: must be ≤ 256"),  # a MemoryError before
+                        ("learning_rate = 1e300", "learning_rate = 1e+300: must be ≤ 10"),  # torch's overflow before
+                        ("weight_depth = 1e300", "weight_depth = 1e+300: must be ≤ 1000000")):  # a NaN loss before
+        bad_cfg.write_text(line + "\n")
+        assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(bad_cfg)]) == 2
+        err = capsys.readouterr().err
+        assert words in err and err.count("\n") == 1, err
+
+
+def test_a_diverged_training_is_one_line_and_writes_no_model(learnable, tmp_path):
+    from learn.train import TrainConfig, train
+
+    with pytest.raises(InputError, match=r"^training diverged at epoch 1 \(train loss inf, validation nan\): lower "):
+        train(learnable, tmp_path / "r", TrainConfig(epochs=2, width=4, hidden=8, weight_presence=float("inf")),
+              progress=False)
+    assert not (tmp_path / "r" / "model.pt").exists()
 
 
 def test_shipped_training_configs_load():
