@@ -56,6 +56,13 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _resamples(text: str) -> int:
+    value = _positive_int(text)
+    if value > 100_000:  # 200 take ~10 minutes on a 5,000-simulation test set: 10⁸ would run for years
+        raise argparse.ArgumentTypeError(f"{value} must be ≤ 100000")
+    return value
+
+
 def _nonnegative_int(text: str) -> int:
     value = _parsed(text, int, "an integer")
     if value < 0:
@@ -1107,7 +1114,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", required=True, metavar="TEST.h5",
                    help="test file (the training file itself: only its test split is scored)")
     p.add_argument("--out", required=True, metavar="EVAL_DIR", help="folder for metrics.json and figures")
-    p.add_argument("--resamples", type=_positive_int, default=200, help="bootstrap resamples for the 95%% intervals")
+    p.add_argument("--resamples", type=_resamples, default=200,
+                   help="bootstrap resamples for the 95%% intervals (at most 100,000)")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout")
     p.set_defaults(handler=_cmd_evaluate)

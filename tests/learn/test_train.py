@@ -335,6 +335,15 @@ def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
         assert words in err and err.count("\n") == 1, err
 
 
+def test_evaluate_refuses_a_bootstrap_of_years(learnable, tmp_path, capsys):
+    for count in ("0", "100000000"):
+        with pytest.raises(SystemExit) as exc:
+            main(["evaluate", "--model", str(tmp_path / "m.pt"), "--data", str(learnable), "--out", str(tmp_path / "e"),
+                  "--resamples", count])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and "--resamples" in err and err.count("\n") <= 2  # usage line + error
+
+
 def test_a_diverged_training_is_one_line_and_writes_no_model(learnable, tmp_path):
     from learn.train import TrainConfig, train
 
