@@ -87,9 +87,11 @@ def load_engine(path: str | Path) -> Engine:
         polytropic_exponent=cyl.number("polytropic_exponent", minimum=1.01, maximum=1.67),
         ambient_pressure_pa=cyl.number("ambient_pressure_mpa", positive=True) * 1e6,
         blowdown_decay_deg=cyl.number("blowdown_decay_deg", positive=True),
-        wiebe_a=comb.number("wiebe_a", positive=True),
-        wiebe_m=comb.number("wiebe_m", minimum=0.0),
-        burn_duration_deg=comb.number("burn_duration_deg", positive=True, maximum=180.0),
+        # Wiebe's a ≈ 5–7 (99.3–99.9% burnt), m ≈ 0.5–3 and 40–80° burns in practice; the bounds
+        # are far wider and keep the calibration solvable (a = 1e6 or a 0.001° burn defeated fsolve).
+        wiebe_a=comb.number("wiebe_a", minimum=0.1, maximum=20.0),
+        wiebe_m=comb.number("wiebe_m", minimum=0.0, maximum=10.0),
+        burn_duration_deg=comb.number("burn_duration_deg", minimum=5.0, maximum=180.0),
         peak_pressure_pa=comb.number("peak_pressure_mpa", positive=True) * 1e6,
         peak_pressure_angle_deg=comb.number("peak_pressure_angle_deg", minimum=0.0, maximum=60.0),
         reciprocating_mass_kg=mass.number("reciprocating_kg", minimum=0.0),
@@ -249,7 +251,7 @@ def calibrate_combustion(engine: Engine, crank_radius_m: float, peak_pressure_pa
     # The peak tolerance of physics.md T6.3 (1e-3 MPa, 0.05°) with margin, whatever fsolve's flag.
     if max(abs(np.asarray(residual(solution)))) > 1e-6:
         raise InputError(f"combustion calibration failed for peak {target_p / 1e6:g} MPa at "
-                         f"{target_psi:g}°: {msg.strip()}")
+                         f"{target_psi:g}°: {' '.join(msg.split())} (check the [combustion] table)")
     return float(solution[0] * 1e3), float(solution[1])
 
 

@@ -194,7 +194,11 @@ def test_engine_file_errors(tmp_path):
     text = (DATA / "paper_engine.toml").read_text()
     for old, new, words in [("bore_mm = 80.0", "bore_mm = -80.0", "cylinder.bore_mm"),
                             ("order = [1, 3, 4, 2]", "order = [1, 3, 3, 2]", "firing.order"),
-                            ("wiebe_a = 5.0", "wiebe_aa = 5.0", "combustion.wiebe_aa")]:
+                            ("wiebe_a = 5.0", "wiebe_aa = 5.0", "combustion.wiebe_aa"),
+                            # beyond any burn law in use, where the peak calibration failed in two lines
+                            ("wiebe_a = 5.0", "wiebe_a = 1e6", "combustion.wiebe_a = 1000000.0: must be ≤ 20"),
+                            ("wiebe_m = 2.0", "wiebe_m = 1000", "combustion.wiebe_m = 1000: must be ≤ 10"),
+                            ("burn_duration_deg = 50.0", "burn_duration_deg = 0.001", "combustion.burn_duration_deg")]:
         path = tmp_path / "engine.toml"
         path.write_text(text.replace(old, new))
         with pytest.raises(InputError) as exc:
@@ -205,6 +209,14 @@ def test_engine_file_errors(tmp_path):
 def test_unreachable_peak_pressure_is_an_input_error(engine):
     with pytest.raises(InputError, match="motored peak"):
         calibrate_combustion(engine, R, 1.0e6)
+
+
+def test_a_calibration_that_fails_is_one_line(engine):
+    import dataclasses
+
+    with pytest.raises(InputError, match="combustion calibration failed") as exc:  # fsolve's message had a newline
+        calibrate_combustion(dataclasses.replace(engine, wiebe_a=0.1), R, 6.0e6)
+    assert "\n" not in str(exc.value)
 
 
 def test_a_rod_no_longer_than_the_crank_radius_is_an_input_error(engine):
