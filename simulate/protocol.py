@@ -27,7 +27,7 @@ from .damping import DampingSpec
 from .engine import CYCLE_SAMPLES, Engine, closed_cycle_pressure, load_engine
 from .errors import InputError
 from .fast import FastSettings
-from .loads import Cylinder, OperatingPoint
+from .loads import Cylinder, OperatingPoint, cycle_grid
 from .mesh import build_mesh
 from .simulation import SolverSettings
 from .spectra import CHANNELS, PAPER_IN_BAND
@@ -267,6 +267,18 @@ def load_config(path: str | Path) -> DatasetConfig:
     if lowest <= 1.15 * motored:  # near the motored peak no burn puts p_max at the angle asked
         raise InputError(f"{where}: operating.peak_pressure_mpa: the lowest drawn peak ({lowest / 1e6:.3g} MPa, "
                          f"after scatter and weak_factor) must exceed 1.15 × the motored peak {motored / 1e6:.3g} MPa")
+    # Both ends of the speed range on the fast solver's grid (simulate.loads.cycle_grid, and the
+    # band's Nyquist check of simulate.fast.steady_response), or every sample out there would fail.
+    step = FastSettings().check_step_s
+    for speed in rpm:
+        try:
+            _, steps = cycle_grid(120.0 / speed, step)
+        except InputError as exc:
+            raise op.fail("rpm", f"{speed:g} rpm: {str(exc).split(': ', 1)[1]}") from None
+        lines = simulated_lines(half_orders, max_hz, speed, min_lines)
+        if 2 * lines >= steps:
+            raise op.fail("rpm", f"{speed:g} rpm: {lines} simulated half-orders exceed the Nyquist frequency of the "
+                                 f"fast solver's {step:g} s grid (fewer than {(steps + 1) // 2} at that speed)")
     return DatasetConfig(
         source=where, text=text, seed=seed, samples=samples, crankshaft_file=str(crank_file),
         engine_file=str(engine_file), crankshaft=crankshaft, engine=engine, crack_model=crack_model,
@@ -278,6 +290,15 @@ def load_config(path: str | Path) -> DatasetConfig:
         half_orders=half_orders, channels=tuple(channel_list), snr_db_range=snr,
         hysteresis_relative=hysteresis, steady_tolerance=steady_tol, max_cycles=max_cycles,
         chunk_size=chunk_size, pair_band_relative=pair_band, max_hz=max_hz, min_half_orders=min_lines)
+
+
+def simulated_lines(half_orders: int, max_hz: float | None, rpm: float, min_lines: int = 0) -> int:
+    """The half-orders a sample at ``rpm`` is simulated to: its band (:func:`band_lines`), and with
+    a band fixed in Hz two lines beyond it — a fixed-frame line k is made of rotating-frame lines
+    k ± 2 (the shaft turns at half-order 2, D17), so the band's top fixed-frame lines are whole."""
+    if max_hz is None:
+        return half_orders
+    return min(half_orders, band_lines(half_orders, max_hz, rpm, min_lines) + 2)
 
 
 def band_lines(half_orders: int, max_hz: float | None, rpm: float, min_lines: int = 0) -> int:
@@ -374,11 +395,7 @@ def sample_case(config: DatasetConfig, draw: SampleDraw) -> Case:
     cylinders = None if identical else tuple(
         Cylinder(p, a, misfire=(j + 1 == draw.misfire_cylinder))
         for j, (p, a) in enumerate(zip(draw.cylinder_peak_pressure_pa, draw.cylinder_peak_angle_deg)))
-    band = config.half_orders
-    if config.max_hz is not None:
-        # A fixed-frame line k is made of rotating-frame lines k ± 2 (the shaft turns at half-order 2,
-        # D17): simulate two lines beyond the band so its top fixed-frame lines are whole.
-        band = min(band, band_lines(band, config.max_hz, draw.rpm, config.min_half_orders) + 2)
+    band = simulated_lines(config.half_orders, config.max_hz, draw.rpm, config.min_half_orders)
     point = OperatingPoint(draw.rpm, draw.peak_pressure_pa, config.harmonics, band, cylinders)
     damping = DampingSpec(ratio_first=BASE_DAMPING.ratio_first * draw.damping_factor,
                           ratio_upper=BASE_DAMPING.ratio_upper * draw.damping_factor,

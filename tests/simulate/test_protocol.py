@@ -123,6 +123,9 @@ def test_pin_and_journal_side_webs():
      "crack.closed_element = 'intact': cannot go with crack.model = 'paper'"),
     ("rpm = [1200.0, 2400.0]", "rpm = [-100.0, 2400.0]", "operating.rpm"),
     ("rpm = [1200.0, 2400.0]", 'rpm = [1200.0, "fast"]', "operating.rpm"),
+    # speeds the fast solver's grid cannot hold, or whose band passes its Nyquist: every sample failed
+    ("rpm = [1200.0, 2400.0]", "rpm = [1.0, 2.0]", "operating.rpm: 1 rpm: one engine cycle (120 s) is 12,000,000 steps"),
+    ("rpm = [1200.0, 2400.0]", "rpm = [1200.0, 200000.0]", "operating.rpm: 200000 rpm: 80 simulated half-orders exceed"),
     ('harmonics = "all"', "harmonics = 100", "must be ≤ spectra.half_orders = 80"),
     ('harmonics = "all"', "harmonics = 0", "operating.harmonics"),
     ("half_orders = 80", "half_orders = 0", "spectra.half_orders"),
