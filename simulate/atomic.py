@@ -22,7 +22,7 @@ def folder_must_exist(path, option: str = "--out") -> Path:
 
     path = Path(path)
     if not path.parent.is_dir():
-        raise InputError(f"{option} {path}: folder {path.parent} does not exist")
+        raise InputError(f"{option} {path}: folder {path.parent} does not exist (make it first: mkdir -p {path.parent})")
     return path
 
 

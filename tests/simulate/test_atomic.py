@@ -61,5 +61,5 @@ def test_an_output_file_needs_its_folder(tmp_path):
     from simulate.errors import InputError
 
     assert folder_must_exist(tmp_path / "a.h5") == tmp_path / "a.h5"
-    with pytest.raises(InputError, match=r"^--plot .*missing/a\.png: folder .*missing does not exist$"):
+    with pytest.raises(InputError, match=r"^--plot .*missing/a\.png: folder (.*missing) does not exist \(make it first: mkdir -p \1\)$"):
         folder_must_exist(tmp_path / "missing" / "a.png", "--plot")

@@ -93,7 +93,7 @@ def test_saved_table_round_trips_and_foreign_files_are_refused(table_and_config,
     again = load_table(path)
     assert again.sha256 == table.sha256 and again.channels == table.channels
     assert [p.name for p in tmp_path.iterdir()] == ["t.npz"]  # no partial file left beside it
-    with pytest.raises(InputError, match=r"^--out .*missing/t\.npz: folder .*missing does not exist$"):
+    with pytest.raises(InputError, match=r"^--out .*missing/t\.npz: folder .*missing does not exist \(make it first: mkdir -p .*missing\)$"):
         save_table(table, tmp_path / "missing" / "t.npz")
     np.savez(tmp_path / "foreign.npz", a=np.zeros(3))
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
