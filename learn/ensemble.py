@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from simulate.atomic import written_whole
+from simulate.atomic import output_folder, written_whole
 from simulate.errors import InputError
 from simulate.numerics import numerics_report
 
@@ -214,8 +214,7 @@ def make_ensemble(runs: list[str | Path], out_dir: str | Path, progress: bool = 
                   else [float(rpm_ranges[:, 0].min()), float(rpm_ranges[:, 1].max())],
                   "validation_figures": summary, "numerics": numerics_report(),
                   "split_sha256": split_digest(splits[0])}
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = output_folder(out_dir)
     # The split first, model.pt last, each written beside and moved into place: a killed run never
     # leaves a model.pt that looks complete, nor one beside another run's split (the digest).
     write_split(out_dir / "split.npz", splits[0])

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from simulate.atomic import written_whole
+from simulate.atomic import output_folder, written_whole
 from simulate.errors import InputError
 
 from .calibration import depth_estimates
@@ -113,7 +113,7 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
                        ("band_min_lines", test_table.band_min_lines)):
         if ckpt.get(key, CHECKPOINT_DEFAULTS.get(key)) != value:
             raise InputError(f"--data {data_path}: its {key} ({value}) differ from the model's ({ckpt.get(key)})")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = output_folder(out_dir)
     train_table = read_table(train_path)
     pos_of = {row: i for i, row in enumerate(train_table.index)}
     tr = np.array([pos_of[r] for r in split["train"]])

@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from simulate.atomic import folder_must_exist, written_whole
+from simulate.atomic import folder_must_exist, output_folder, written_whole
 from simulate.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,8 +74,7 @@ def physics_inputs(out_dir: str | Path, depths=SPECTRA_DEPTHS, progress: bool = 
     """Run :func:`physics_commands` in-process (the same code as the shell commands) into ``out_dir``."""
     from simulate.cli import main
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = output_folder(out_dir, "--inputs")
     cmds = physics_commands(out_dir, depths)
     started = time.perf_counter()
     for i, (argv, stdout_file) in enumerate(cmds, 1):

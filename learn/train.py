@@ -46,7 +46,7 @@ import torch
 from torch import nn
 from torch.optim.swa_utils import AveragedModel
 
-from simulate.atomic import written_whole
+from simulate.atomic import output_folder, written_whole
 from simulate.errors import InputError
 from simulate.healthy_table import load_table
 from simulate.numerics import numerics_report, reuse_freed_memory, unpinned_kernels
@@ -238,8 +238,7 @@ def predict(model: CrackNet, x: np.ndarray, rpm: np.ndarray, batch: int = 1024) 
 def train(data: str | Path, out_dir: str | Path, cfg: TrainConfig = TrainConfig(), progress: bool = True) -> dict:
     """Train on ``data`` (a complete dataset file); write ``out_dir/model.pt`` and friends."""
     _refuse_option_clashes(cfg)  # a TrainConfig made in code, before any file is read or written
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = output_folder(out_dir)
     torch.set_num_threads(cfg.threads)
     reuse_freed_memory()  # a step's 15–20 MB tensors from the heap, not fresh pages: 1.6–1.8× faster, the same bits
     # Runs that differ only in init_seed share their split: members of one ensemble (benchmarks/ensemble_metrics.py).

@@ -26,6 +26,21 @@ def folder_must_exist(path, option: str = "--out") -> Path:
     return path
 
 
+def output_folder(path, option: str = "--out") -> Path:
+    """An output folder (a run, an evaluation, report inputs), made with its parents; an
+    InputError when a file stands at its name or in its way (not mkdir's FileExistsError)."""
+    from .errors import InputError
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{option} {path}: a file, not a folder (this command writes a folder of outputs)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a parent that is a file, no permission, a read-only disk
+        raise InputError(f"{option} {path}: cannot make this folder ({exc.strerror or type(exc).__name__})") from None
+    return path
+
+
 def _sync(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:

@@ -335,6 +335,13 @@ def test_train_and_evaluate_refuse_bad_inputs(learnable, tmp_path, capsys):
         assert words in err and err.count("\n") == 1, err
 
 
+def test_train_into_a_file_is_one_line(learnable, tmp_path, capsys):
+    (tmp_path / "run").write_text("not a folder")
+    assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "run"), "--epochs", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "a file, not a folder" in err and err.count("\n") == 1 and "Traceback" not in err
+
+
 def test_evaluate_refuses_a_bootstrap_of_years(learnable, tmp_path, capsys):
     for count in ("0", "100000000"):
         with pytest.raises(SystemExit) as exc:

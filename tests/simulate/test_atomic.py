@@ -63,3 +63,16 @@ def test_an_output_file_needs_its_folder(tmp_path):
     assert folder_must_exist(tmp_path / "a.h5") == tmp_path / "a.h5"
     with pytest.raises(InputError, match=r"^--plot .*missing/a\.png: folder (.*missing) does not exist \(make it first: mkdir -p \1\)$"):
         folder_must_exist(tmp_path / "missing" / "a.png", "--plot")
+
+
+def test_an_output_folder_is_made_or_refused_in_one_line(tmp_path):
+    from simulate.atomic import output_folder
+    from simulate.errors import InputError
+
+    made = output_folder(tmp_path / "a" / "b")
+    assert made.is_dir() and output_folder(made) == made  # made with its parents; an existing one is fine
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(InputError, match=r"^--out .*/f: a file, not a folder"):  # mkdir's FileExistsError before
+        output_folder(tmp_path / "f")
+    with pytest.raises(InputError, match=r"^--inputs .*/f/sub: cannot make this folder \(Not a directory\)$"):
+        output_folder(tmp_path / "f" / "sub", "--inputs")
