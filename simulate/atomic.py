@@ -15,7 +15,8 @@ from pathlib import Path
 
 
 def folder_must_exist(path, option: str = "--out") -> Path:
-    """``path`` as a Path, or an InputError when its folder is missing (before any work is done):
+    """``path`` as a Path, or an InputError when its folder is missing or a folder stands at its
+    name (before any work is done):
     an output *file* goes into a folder the user made; output *folders* (a run, an evaluation)
     are created with their parents."""
     from .errors import InputError
@@ -23,6 +24,8 @@ def folder_must_exist(path, option: str = "--out") -> Path:
     path = Path(path)
     if not path.parent.is_dir():
         raise InputError(f"{option} {path}: folder {path.parent} does not exist (make it first: mkdir -p {path.parent})")
+    if path.is_dir():  # else the rename at the end fails (IsADirectoryError), after the work
+        raise InputError(f"{option} {path}: a folder, not a file (name the file to write)")
     return path
 
 

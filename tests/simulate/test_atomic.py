@@ -63,6 +63,9 @@ def test_an_output_file_needs_its_folder(tmp_path):
     assert folder_must_exist(tmp_path / "a.h5") == tmp_path / "a.h5"
     with pytest.raises(InputError, match=r"^--plot .*missing/a\.png: folder (.*missing) does not exist \(make it first: mkdir -p \1\)$"):
         folder_must_exist(tmp_path / "missing" / "a.png", "--plot")
+    (tmp_path / "d.h5").mkdir()
+    with pytest.raises(InputError, match=r"^--out .*/d\.h5: a folder, not a file"):  # IsADirectoryError after the work before
+        folder_must_exist(tmp_path / "d.h5")
 
 
 def test_an_output_folder_is_made_or_refused_in_one_line(tmp_path):
