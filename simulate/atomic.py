@@ -44,6 +44,33 @@ def output_folder(path, option: str = "--out") -> Path:
     return path
 
 
+@contextmanager
+def sole_writer(path, option: str = "--out"):
+    """Hold an exclusive lock beside ``path`` (``.NAME.lock``, left in place) for the block, or an
+    InputError when another process holds it: two runs into one journal and HDF5 file at once
+    would both write it. The kernel drops the lock of a killed process, so a resume after a kill
+    is never refused. Without fcntl (not POSIX) there is no lock."""
+    from .errors import InputError
+
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    path = Path(path)
+    lock = path.with_name(f".{path.name}.lock")
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"{option} {path}: another crankcrack run is writing it (it holds {lock}); "
+                             "wait for it to finish, or stop it and rerun this command to resume") from None
+        yield
+    finally:
+        os.close(fd)
+
+
 def _sync(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:

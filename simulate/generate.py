@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import folder_must_exist, written_whole
+from .atomic import folder_must_exist, sole_writer, written_whole
 from .dataset import FAILED, OK, Stored, create, fields, mark_complete, signal_samples, write_chunk
 from .errors import InputError, SolverError
 from .numerics import unpinned_kernels
@@ -400,15 +400,24 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
     (``phase_inputs = "crank_angle"``); ``store_phases=False`` makes an amplitude-only file.
 
     ``reuse``: a complete earlier file of the same protocol (e.g. a ``--samples`` prefix) whose
-    samples are copied instead of simulated again (:func:`reuse_chunks`)."""
-    import h5py
-    from tqdm import tqdm
+    samples are copied instead of simulated again (:func:`reuse_chunks`).
 
+    One run at a time writes ``out`` (:func:`simulate.atomic.sole_writer`): a second one started
+    beside it is refused instead of writing the same journal and HDF5 file."""
     if workers < 1:
         raise InputError(f"--workers {workers}: must be ≥ 1")
     if config.samples > MAX_SAMPLES:  # a --samples override skips the config's own check
         raise InputError(f"samples = {config.samples:,}: at most {MAX_SAMPLES:,} in one file")
-    out = folder_must_exist(out)
+    with sole_writer(folder_must_exist(out)):
+        return _generate(config, out, workers, scheduler, resume, store_signals, progress, reuse, store_phases)
+
+
+def _generate(config: DatasetConfig, out: str | Path, workers: int, scheduler: str | None, resume: bool,
+              store_signals: bool, progress: bool, reuse: str | Path | None, store_phases: bool) -> dict:
+    import h5py
+    from tqdm import tqdm
+
+    out = Path(out)
     journal = journal_path(out)
     stored = Stored(signals=store_signals, phases=store_phases)
     identity = f"{config.digest} {stored.identity}\n"

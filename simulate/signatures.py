@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import folder_must_exist, written_whole
+from .atomic import folder_must_exist, sole_writer, written_whole
 from .dataset import OK, dataset_hash, open_dataset, read
 from .errors import InputError
 from .protocol import DatasetConfig, draw_sample
@@ -155,12 +155,18 @@ def _block_results(config: DatasetConfig, plan: SignaturePlan, todo: list[int], 
 def make_signatures(data: str | Path, config: DatasetConfig, out: str | Path, min_depth: float = 0.0,
                     max_depth: float = 0.2, workers: int = 1, progress: bool = True) -> dict:
     """Write the signatures of ``data``'s cracked samples with min_depth < a/h ≤ max_depth to ``out``
-    (or finish a killed run of the same command); returns a summary."""
-    from tqdm import tqdm
-
+    (or finish a killed run of the same command); returns a summary. One run at a time writes
+    ``out`` (:func:`simulate.atomic.sole_writer`)."""
     if workers < 1:
         raise InputError(f"--workers {workers}: must be ≥ 1")
-    out = folder_must_exist(out)
+    with sole_writer(folder_must_exist(out)):
+        return _make_signatures(data, config, Path(out), min_depth, max_depth, workers, progress)
+
+
+def _make_signatures(data, config: DatasetConfig, out: Path, min_depth: float, max_depth: float, workers: int,
+                     progress: bool) -> dict:
+    from tqdm import tqdm
+
     plan, config = plan_signatures(data, config, min_depth, max_depth)
     journal = journal_path(out)
     summary = {"out": str(out), "data": str(data), "dataset_sha256": plan.dataset_sha256, "signatures": int(plan.rows.size),

@@ -79,3 +79,49 @@ def test_an_output_folder_is_made_or_refused_in_one_line(tmp_path):
         output_folder(tmp_path / "f")
     with pytest.raises(InputError, match=r"^--inputs .*/f/sub: cannot make this folder \(Not a directory\)$"):
         output_folder(tmp_path / "f" / "sub", "--inputs")
+
+
+def test_one_writer_at_a_time_and_a_killed_writer_holds_nothing(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    from simulate.atomic import sole_writer
+    from simulate.errors import InputError
+
+    out = tmp_path / "d.h5"
+    with sole_writer(out):
+        with pytest.raises(InputError, match=r"^--out .*d\.h5: another crankcrack run is writing it"):
+            with sole_writer(out):
+                pass
+    with sole_writer(out):  # released at the end of the block
+        pass
+    # A writer killed with SIGKILL (no finally runs): the kernel drops its lock, so a resume is never refused.
+    code = f"from simulate.atomic import sole_writer\nwith sole_writer({str(out)!r}):\n    print('held', flush=True)\n    input()\n"
+    holder = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(InputError, match="another crankcrack run"):
+            with sole_writer(out):
+                pass
+    finally:
+        holder.kill()
+        holder.wait()
+    time.sleep(0.05)
+    with sole_writer(out):
+        pass
+
+
+def test_generate_refuses_a_second_run_into_the_same_file(tmp_path, capsys):
+    from pathlib import Path
+
+    from simulate.atomic import sole_writer
+    from simulate.cli import main
+
+    smoke = Path(__file__).resolve().parents[2] / "data" / "configs" / "smoke.toml"
+    out = tmp_path / "d.h5"
+    with sole_writer(out):  # what a first `crankcrack generate ... --out d.h5` holds while it runs
+        assert main(["generate", str(smoke), "--out", str(out), "--samples", "4", "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert "another crankcrack run is writing it" in err and err.count("\n") == 1
+        assert not out.exists() and not (tmp_path / "d.h5.journal").exists()
