@@ -26,6 +26,8 @@ def folder_must_exist(path, option: str = "--out") -> Path:
         raise InputError(f"{option} {path}: folder {path.parent} does not exist (make it first: mkdir -p {path.parent})")
     if path.is_dir():  # else the rename at the end fails (IsADirectoryError), after the work
         raise InputError(f"{option} {path}: a folder, not a file (name the file to write)")
+    if not os.access(path.parent, os.W_OK | os.X_OK):  # else a PermissionError at the first write
+        raise InputError(f"{option} {path}: folder {path.parent} is not writable by this user")
     return path
 
 

@@ -63,6 +63,13 @@ def test_an_output_file_needs_its_folder(tmp_path):
     assert folder_must_exist(tmp_path / "a.h5") == tmp_path / "a.h5"
     with pytest.raises(InputError, match=r"^--plot .*missing/a\.png: folder (.*missing) does not exist \(make it first: mkdir -p \1\)$"):
         folder_must_exist(tmp_path / "missing" / "a.png", "--plot")
+    import os
+
+    real_access = os.access
+    with pytest.MonkeyPatch.context() as mp:  # a read-only folder (root, who runs CI here, may write anywhere)
+        mp.setattr(os, "access", lambda p, mode: False if str(p) == str(tmp_path) else real_access(p, mode))
+        with pytest.raises(InputError, match=r"^--out .*a\.h5: folder .* is not writable by this user$"):
+            folder_must_exist(tmp_path / "a.h5")
     (tmp_path / "d.h5").mkdir()
     with pytest.raises(InputError, match=r"^--out .*/d\.h5: a folder, not a file"):  # IsADirectoryError after the work before
         folder_must_exist(tmp_path / "d.h5")
