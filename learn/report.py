@@ -117,9 +117,14 @@ def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, pr
     if html_out.exists():
         html_out.unlink()  # never leave an old report that looks like this run's
     try:
-        papermill.execute_notebook(str(notebook), str(executed), parameters=params, kernel_name="python3",
-                                   cwd=str(ROOT), progress_bar=progress, log_output=False,
-                                   extra_arguments=["--IPKernelApp.log_level=ERROR"])  # no TCP banner
+        with written_whole(executed, suffix=".ipynb") as partial:  # a Ctrl-C leaves no half-run notebook
+            try:
+                papermill.execute_notebook(str(notebook), str(partial), parameters=params, kernel_name="python3",
+                                           cwd=str(ROOT), progress_bar=progress, log_output=False,
+                                           extra_arguments=["--IPKernelApp.log_level=ERROR"])  # no TCP banner
+            except papermill.PapermillExecutionError:
+                os.replace(partial, executed)  # the failed run's notebook is the traceback the error names
+                raise
     except NoSuchKernel:
         raise InputError("no 'python3' Jupyter kernel in this environment (pip install ipykernel)") from None
     except papermill.PapermillExecutionError as e:

@@ -82,15 +82,16 @@ def _sync(path: Path) -> None:
 
 
 @contextmanager
-def written_whole(path, durable: bool = False):
+def written_whole(path, durable: bool = False, suffix: str = ""):
     """Yield a temporary path beside ``path``; move it onto ``path`` if the block finishes, else remove it.
+    ``suffix`` ends the temporary name, for writers that insist on one (papermill: ``.ipynb``).
 
     The temporary name starts with a dot and ends in ``.partial-PID``, so no glob for the final
     names (``chunk_*.npz``) picks it up. Writers that append a suffix of their own to a bare name
     (``np.savez``) must be given an open file, not the path.
     """
     path = Path(path)
-    partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    partial = path.with_name(f".{path.name}.partial-{os.getpid()}{suffix}")
     try:
         yield partial
         if durable:

@@ -1167,6 +1167,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `crankcrack … | head`: the reader left; not an error of ours
         sys.stderr.close()
         return 0
+    except KeyboardInterrupt:  # Ctrl-C: every file is written whole or not at all (simulate/atomic.py)
+        print(f"{PROG}: interrupted (the files it had written are whole; none is left half-written)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import pathlib
 
 import nbformat
 import pytest
@@ -111,9 +112,25 @@ def test_a_failing_cell_is_one_error_naming_the_cell_and_leaves_no_html(tmp_path
     nbformat.write(nb, str(path))
     html = tmp_path / "broken.html"
     html.write_text("an old report")
+    out = tmp_path / "out" / "broken.html"  # beside its own executed notebook, not the input
+    out.parent.mkdir()
     with pytest.raises(InputError, match=r"broken.ipynb: the cell `raise ValueError\(f'bad value \{x\}'\)` failed — ValueError: bad value 7"):
-        execute_report(str(path), {"x": 7}, html, progress=False)
-    assert not html.exists()
+        execute_report(str(path), {"x": 7}, out, progress=False)
+    assert not out.exists() and (out.parent / "broken.ipynb").is_file()  # the traceback the error names
+    assert [p.name for p in out.parent.iterdir()] == ["broken.ipynb"]
+
+
+def test_an_interrupted_report_leaves_no_half_run_notebook(tmp_path, monkeypatch):
+    import papermill
+
+    def interrupted(source, output, **kwargs):
+        pathlib.Path(output).write_text("{half of a notebook")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(papermill, "execute_notebook", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        execute_report("model", {}, tmp_path / "r.html", progress=False)
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -107,6 +107,18 @@ def test_console_script_runs_without_traceback(tmp_path):
     assert ok.returncode == 0 and json.loads(ok.stdout)["n_dof"] == 462
 
 
+def test_ctrl_c_is_one_line_and_exit_130(monkeypatch, capsys):
+    import simulate.cli as cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "run_modes", interrupted)
+    assert main(["modes", "--crankshaft", PAPER]) == 130
+    err = capsys.readouterr().err
+    assert err.startswith("crankcrack: interrupted") and err.count("\n") == 1
+
+
 def test_cli_crack_model_names_are_the_crack_models():
     from simulate.cli import CRACK_MODEL_NAMES
     from simulate.crack import CRACK_MODELS
