@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from simulate.atomic import folder_must_exist, output_folder, written_whole
+from simulate.atomic import output_file, output_folder, written_whole
 from simulate.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -111,7 +111,7 @@ def execute_report(kind_or_path: str, parameters: dict, html_out: str | Path, pr
     except Exception as exc:  # nbformat raises its own types, json's and OSError for a foreign file
         reason = " ".join(str(exc).split())[:120]
         raise InputError(f"notebook {notebook}: not a readable Jupyter notebook ({type(exc).__name__}: {reason})") from None
-    html_out = folder_must_exist(html_out)
+    html_out = output_file(html_out)
     executed = html_out.with_suffix(".ipynb")
     params = {k: (str(Path(v).resolve()) if isinstance(v, Path) else v) for k, v in parameters.items()}
     if html_out.exists():

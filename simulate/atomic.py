@@ -14,11 +14,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
-def folder_must_exist(path, option: str = "--out") -> Path:
-    """``path`` as a Path, or an InputError when its folder is missing or a folder stands at its
-    name (before any work is done):
-    an output *file* goes into a folder the user made; output *folders* (a run, an evaluation)
-    are created with their parents."""
+def output_file(path, option: str = "--out") -> Path:
+    """An output file's ``path``, checked before any work is done: an InputError when its folder is
+    missing or not writable, or a folder stands at its name. An output *file* goes into a folder
+    the user made; output *folders* (a run, an evaluation) are made by :func:`output_folder`."""
     from .errors import InputError
 
     path = Path(path)

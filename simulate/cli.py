@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import folder_must_exist, save_figure
+from .atomic import output_file, save_figure
 from .errors import InputError, SolverError
 from .sections import SHEAR_COEFFICIENTS
 
@@ -316,7 +316,7 @@ def _check_plot(path: str | None) -> None:
         return
     from matplotlib.backend_bases import FigureCanvasBase
 
-    target = folder_must_exist(path, "--plot")
+    target = output_file(path, "--plot")
     formats = FigureCanvasBase.get_supported_filetypes()
     if target.suffix.lstrip(".").lower() not in formats:
         raise InputError(f"--plot {path}: a figure file ends in one of {', '.join('.' + f for f in sorted(formats))}")
@@ -752,7 +752,7 @@ def _cmd_healthy_table(args) -> int:
     from .protocol import load_config
 
     config = load_config(args.config)
-    folder_must_exist(args.out)  # before the simulations
+    output_file(args.out)  # before the simulations
     started = time.perf_counter()
     table = build_healthy_table(config, args.rpm_step, args.pressure_step, args.workers, progress=not args.quiet)
     save_table(table, args.out)
@@ -888,7 +888,7 @@ def _cmd_report(args) -> int:
     from learn.report import execute_report, physics_inputs
 
     notebook = args.notebook or args.kind
-    folder_must_exist(args.out)  # before the physics runs or the notebook
+    output_file(args.out)  # before the physics runs or the notebook
     if args.kind == "physics":
         inputs = Path(args.inputs)
         if args.dataset is not None and not Path(args.dataset).is_file():  # before ~20 s of runs

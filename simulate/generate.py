@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import folder_must_exist, sole_writer, written_whole
+from .atomic import output_file, sole_writer, written_whole
 from .dataset import FAILED, OK, Stored, create, fields, mark_complete, signal_samples, write_chunk
 from .errors import InputError, SolverError
 from .numerics import unpinned_kernels
@@ -408,7 +408,7 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
         raise InputError(f"--workers {workers}: must be ≥ 1")
     if config.samples > MAX_SAMPLES:  # a --samples override skips the config's own check
         raise InputError(f"samples = {config.samples:,}: at most {MAX_SAMPLES:,} in one file")
-    with sole_writer(folder_must_exist(out)):
+    with sole_writer(output_file(out)):
         return _generate(config, out, workers, scheduler, resume, store_signals, progress, reuse, store_phases)
 
 

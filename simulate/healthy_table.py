@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import folder_must_exist, written_whole
+from .atomic import output_file, written_whole
 from .errors import InputError
 from .workers import exit_with_parent
 
@@ -208,7 +208,7 @@ def build_healthy_table(config, rpm_step: float = 0.005, pressure_step_mpa: floa
 
 def save_table(table: HealthyTable, path: str | Path) -> None:
     """Write whole (a killed run leaves no file that looks complete) into an existing folder."""
-    with written_whole(folder_must_exist(path)) as partial, open(partial, "wb") as fh:
+    with written_whole(output_file(path)) as partial, open(partial, "wb") as fh:
         np.savez_compressed(fh, format=np.array(FORMAT), version=np.array(VERSION), rpm=table.rpm,
                             pressure_mpa=table.pressure_mpa, log_lines=table.log_lines,
                             channels=np.array(table.channels), protocol_sha256=np.array(table.protocol_sha256))

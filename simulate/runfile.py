@@ -14,7 +14,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .atomic import folder_must_exist, written_whole
+from .atomic import output_file, written_whole
 from .errors import InputError
 from .simulation import SimulationResult
 from .spectra import CHANNEL_UNITS, CHANNELS
@@ -33,7 +33,7 @@ def package_version() -> str:
 def write_run(path: str | Path, result: SimulationResult, crankshaft_name: str, engine_name: str,
               extra_attrs: dict | None = None) -> Path:
     """Write a simulation to ``path`` atomically; returns the path."""
-    path = folder_must_exist(path)
+    path = output_file(path)
     with written_whole(path) as partial:
         with h5py.File(partial, "w") as f:
             f.attrs["schema"] = RUN_SCHEMA

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import folder_must_exist, sole_writer, written_whole
+from .atomic import output_file, sole_writer, written_whole
 from .dataset import OK, dataset_hash, open_dataset, read
 from .errors import InputError
 from .protocol import DatasetConfig, draw_sample
@@ -159,7 +159,7 @@ def make_signatures(data: str | Path, config: DatasetConfig, out: str | Path, mi
     ``out`` (:func:`simulate.atomic.sole_writer`)."""
     if workers < 1:
         raise InputError(f"--workers {workers}: must be ≥ 1")
-    with sole_writer(folder_must_exist(out)):
+    with sole_writer(output_file(out)):
         return _make_signatures(data, config, Path(out), min_depth, max_depth, workers, progress)
 
 

@@ -57,22 +57,22 @@ def test_a_durable_file_reaches_the_disk_before_its_name(tmp_path, monkeypatch):
 
 
 def test_an_output_file_needs_its_folder(tmp_path):
-    from simulate.atomic import folder_must_exist
+    from simulate.atomic import output_file
     from simulate.errors import InputError
 
-    assert folder_must_exist(tmp_path / "a.h5") == tmp_path / "a.h5"
+    assert output_file(tmp_path / "a.h5") == tmp_path / "a.h5"
     with pytest.raises(InputError, match=r"^--plot .*missing/a\.png: folder (.*missing) does not exist \(make it first: mkdir -p \1\)$"):
-        folder_must_exist(tmp_path / "missing" / "a.png", "--plot")
+        output_file(tmp_path / "missing" / "a.png", "--plot")
     import os
 
     real_access = os.access
     with pytest.MonkeyPatch.context() as mp:  # a read-only folder (root, who runs CI here, may write anywhere)
         mp.setattr(os, "access", lambda p, mode: False if str(p) == str(tmp_path) else real_access(p, mode))
         with pytest.raises(InputError, match=r"^--out .*a\.h5: folder .* is not writable by this user$"):
-            folder_must_exist(tmp_path / "a.h5")
+            output_file(tmp_path / "a.h5")
     (tmp_path / "d.h5").mkdir()
     with pytest.raises(InputError, match=r"^--out .*/d\.h5: a folder, not a file"):  # IsADirectoryError after the work before
-        folder_must_exist(tmp_path / "d.h5")
+        output_file(tmp_path / "d.h5")
 
 
 def test_an_output_folder_is_made_or_refused_in_one_line(tmp_path):
