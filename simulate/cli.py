@@ -474,6 +474,7 @@ def _plot_spectra(result, path: str, title: str) -> None:
 
 
 def _cmd_simulate(args) -> int:
+    output_file(args.out)  # before the run (the reference's takes minutes at low speed), as --plot
     _check_plot(args.plot)
     crack = parse_crack(args.crack, args.crack_model, args.closed_element) if args.crack else None
     harmonics = None if args.harmonics == "all" else int(args.harmonics)

@@ -109,6 +109,7 @@ def test_simulate_pair_band_finds_the_switches_a_grid_step_hides(tmp_path, capsy
     (["--rpm", "1500", "--harmonics", "0"], "--harmonics"),
     (["--rpm", "1500", "--harmonics", "100000"], "--harmonics 100000: must be ≤ the 240 half-orders"),
     (["--rpm", "1500", "--plot", "/no/such/folder/p.png"], "--plot /no/such/folder/p.png: folder"),  # before any work
+    (["--rpm", "1500", "--solver", "reference", "--out", "/no/such/folder/r.h5"], "--out /no/such/folder/r.h5: folder"),
     (["--rpm", "1500", "--plot", "spectra.txt"], "--plot spectra.txt: a figure file ends in one of"),
     (["--rpm", "nan"], "--rpm"),
     (["--rpm", "0.001"], "speed_rpm = 0.001: one engine cycle (120000 s) is 12,000,000,000 steps"),  # not 179 GiB
@@ -234,3 +235,13 @@ def test_modes_closed_element_intact_keeps_the_mid_node_and_closed_is_uncracked(
     # paper form's does (196.4 Hz above) to within the two forms' mass difference.
     assert opened["modes"][0]["frequency_hz"] == pytest.approx(196.4, rel=5e-3)
     assert opened["modes"][0]["frequency_hz"] < base["modes"][0]["frequency_hz"]
+
+
+def test_simulate_checks_its_out_file_before_the_run(tmp_path, capsys, monkeypatch):
+    import simulate.cli as cli
+
+    monkeypatch.setattr(cli, "run_simulate", lambda *a, **k: pytest.fail("simulated before checking --out"))
+    (tmp_path / "run.h5").mkdir()
+    for out in (tmp_path / "missing" / "r.h5", tmp_path / "run.h5"):
+        assert main(["simulate", "--crankshaft", PAPER, "--rpm", "1500", "--out", str(out)]) == 2
+        assert capsys.readouterr().err.count("\n") == 1
