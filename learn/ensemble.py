@@ -144,6 +144,8 @@ def make_ensemble(runs: list[str | Path], out_dir: str | Path, progress: bool = 
     file and split) into ``out_dir/model.pt`` + ``split.npz``; return a summary with each member's
     and the ensemble's validation figures."""
     started = time.perf_counter()
+    output_folder(out_dir, make=False)  # before the members are read and scored
+
     def say(msg):
         if progress:
             print(f"[{time.perf_counter() - started:5.0f} s] {msg}", file=sys.stderr, flush=True)

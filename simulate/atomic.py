@@ -30,14 +30,17 @@ def output_file(path, option: str = "--out") -> Path:
     return path
 
 
-def output_folder(path, option: str = "--out") -> Path:
+def output_folder(path, option: str = "--out", make: bool = True) -> Path:
     """An output folder (a run, an evaluation, report inputs), made with its parents; an
-    InputError when a file stands at its name or in its way (not mkdir's FileExistsError)."""
+    InputError when a file stands at its name or in its way (not mkdir's FileExistsError).
+    ``make=False`` only checks the name (before work that may still be refused)."""
     from .errors import InputError
 
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InputError(f"{option} {path}: a file, not a folder (this command writes a folder of outputs)")
+    if not make:
+        return path
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:  # a parent that is a file, no permission, a read-only disk
