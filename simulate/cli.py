@@ -579,8 +579,8 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
         if not 0.0 <= angle_deg <= 60.0:
             raise InputError(f"--angle-deg {angle_deg:g}: must be in [0, 60]")
         options = replace(options, angle_deg=angle_deg)
-    require_tools()
     if case == "single-cylinder":
+        require_tools()
         return _validate_single_cylinder(depths, mesh_factor, workdir, crack_model, progress, edge_refinement,
                                          shear_coefficient)
     for name, value in (("--width-mm", width_mm), ("--thickness-mm", thickness_mm), ("--length-mm", length_mm)):
@@ -591,6 +591,14 @@ def run_validate_crack(case: str = "bar", depths=(0.1, 0.2, 0.3, 0.4), mesh_fact
                          "(a beam model is compared)")
     bar = BarCase(length_mm * 1e-3, width_mm * 1e-3, thickness_mm * 1e-3)
     mesh = SolidMesh().refined(mesh_factor)
+    # The mesh sizes are absolute (mm), so a long or wide bar is a mesh of its volume: at most that
+    # of the default bar at the finest --mesh-factor (a 10 km bar hung in gmsh).
+    cells = bar.length_m * bar.width_m * bar.thickness_m / mesh.size_m ** 3
+    largest = 0.400 * 0.070 * 0.041 / SolidMesh().refined(8.0).size_m ** 3
+    if cells > largest:
+        raise InputError(f"--length-mm × --width-mm × --thickness-mm: {cells:,.0f} far-field mesh cells at --mesh-factor "
+                         f"{mesh_factor:g}; at most {largest:,.0f} (the 400 × 70 × 41 mm bar at --mesh-factor 8)")
+    require_tools()  # after the checks that need no solver, so a bad bar is refused anywhere
     beam, solid, nodes = {}, {}, {}
     for d in depths:
         beam[d] = first_of_each_kind(*bar_beam_modes(bar, d, options, shear_coefficient=shear_coefficient))

@@ -146,6 +146,8 @@ def test_every_subcommand_prints_its_help(capsys):
     (["--case", "single-cylinder", "--angle-deg", "0"], "--angle-deg"),
     (["--mesh-factor", "0"], "--mesh-factor 0: must be in [0.25, 8]"),  # was a ZeroDivisionError traceback
     (["--case", "single-cylinder", "--mesh-factor", "100"], "--mesh-factor"),
+    (["--length-mm", "1e7"], "28,700,000 far-field mesh cells at --mesh-factor 1; at most 587,776"),  # hung in gmsh
+    (["--width-mm", "-70"], "--width-mm -70: must be > 0"),  # refused without CalculiX too
 ])
 def test_validate_crack_slant_angle_errors_are_one_line(capsys, args, field):
     assert main(["validate-crack", *args]) == 2
