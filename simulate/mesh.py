@@ -78,9 +78,9 @@ def build_mesh(crankshaft: Crankshaft, refine: int = 1) -> Mesh:
         raise ValueError("refine must be ≥ 1")
     from .errors import InputError
 
-    planned = refine * crankshaft_elements(crankshaft)
-    if planned > MAX_MESH_ELEMENTS:  # before anything is built
-        raise InputError(f"mesh: {planned:,} elements ({crankshaft_elements(crankshaft):,} in the file × refine {refine}); "
+    in_file = crankshaft_elements(crankshaft)
+    if refine * in_file > MAX_MESH_ELEMENTS:  # before anything is built
+        raise InputError(f"mesh: {refine * in_file:,} elements ({in_file:,} in the file × refine {refine}); "
                          f"at most {MAX_MESH_ELEMENTS:,} (about 480,000 dof)")
     coords: list[np.ndarray] = [np.zeros(3)]
     elements: list[BeamElement] = []
