@@ -732,7 +732,7 @@ def _cmd_generate(args) -> int:
     try:
         summary = generate(config, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                            store_signals=args.store_signals, progress=not args.quiet, reuse=args.reuse,
-                           store_phases=args.store_phases)
+                           store_phases=args.store_phases, store_signatures=args.store_signatures)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; finished chunks are kept — rerun the same command to resume",
               file=sys.stderr)
@@ -792,6 +792,10 @@ def _cmd_signatures(args) -> int:
         print(json.dumps(summary))
     elif summary["already_complete"]:
         print(f"{summary['out']}: already complete ({summary['signatures']} signatures of {summary['data']}); nothing to do")
+    elif summary["read_from_file"]:
+        print(f"{summary['out']}: {summary['signatures']} crack signatures ({summary['min_depth']:g} < a/h ≤ "
+              f"{summary['max_depth']:g}, every split) read from {summary['data']} (made with --store-signatures) "
+              f"in {summary['seconds']:.1f} s")
     else:
         print(f"{summary['out']}: {summary['signatures']} crack signatures ({summary['min_depth']:g} < a/h ≤ "
               f"{summary['max_depth']:g}, every split) of {summary['data']}, each checked against its crack index; "
@@ -1058,6 +1062,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--store-phases", action=argparse.BooleanOptionalAction, default=True,
                    help="keep the phase of every noisy line (spectra_phase; the spectra are the same bits), which "
                         "the default training config reads; --no-store-phases: amplitudes only, about half the file")
+    p.add_argument("--store-signatures", action="store_true",
+                   help="also keep each cracked sample's clean crack signature (crack_signature: its lines minus the "
+                        "same engine's with the crack held shut, solved beside every run, so no extra simulation), "
+                        "which `crankcrack signatures` then reads instead of simulating the cracks again")
     p.add_argument("--samples", type=_positive_int, metavar="N",
                    help="only the protocol's first N samples (identical to those of the full run)")
     p.add_argument("--reuse", metavar="PRIOR.h5",

@@ -62,16 +62,26 @@ class Stored:
 
     signals: bool = False  # --store-signals: the clean analysed cycle
     phases: bool = False  # --store-phases: the phase of every noisy line (spectra_phase)
+    signatures: bool = False  # --store-signatures: each cracked sample's clean crack signature
 
     @classmethod
     def of(cls, value: "Stored | bool") -> "Stored":
         """A Stored; a bare bool is the --store-signals setting alone (the older call form)."""
         return value if isinstance(value, Stored) else cls(signals=bool(value))
 
+    @classmethod
+    def of_file(cls, attrs) -> "Stored":
+        """The setting a dataset file was made with (its attributes; older files lack the newer keys)."""
+        return cls(signals=bool(attrs.get("store_signals")), phases=bool(attrs.get("store_phases", False)),
+                   signatures=bool(attrs.get("store_signatures", False)))
+
     @property
     def identity(self) -> str:
-        """How a journal names the setting (runs without phases keep the older form)."""
-        return f"signals={int(self.signals)}" + (" phases=1" if self.phases else "")
+        """How a journal names the setting (runs without phases or signatures keep the older form)."""
+        return (f"signals={int(self.signals)}" + (" phases=1" if self.phases else "")
+                + (" signatures=1" if self.signatures else ""))
+
+    SETTING = "--store-signals/--store-phases/--store-signatures setting"  # how messages name it
 
 
 def signal_samples(config: DatasetConfig) -> int:
@@ -122,6 +132,12 @@ def fields(config: DatasetConfig, stored: Stored | bool = False) -> list[Field]:
                          "phase φ(k) of each noisy line, y = Σ A(k) cos(2π k·rpm/120·t + φ(k)), t from the "
                          "simulated cycle's start (cycle angle 0: the firing top dead centre of the first cylinder "
                          "of the firing order); NaN where spectra is", np.nan))
+    if stored.signatures:
+        out.append(Field("crack_signature", np.complex64, (n_ch, n_k), "channel units",
+                         "clean crack signature of a cracked sample: its complex lines minus those of the same "
+                         "engine with the crack held shut, Z(k) = A(k) e^{iφ(k)} (the spectra_phase convention), "
+                         "without noise; NaN for a healthy or failed sample and where spectra is NaN "
+                         "(`crankcrack signatures` reads it instead of simulating)", complex(np.nan, np.nan)))
     if stored.signals:
         out.append(Field("signals", np.float32, (n_ch, signal_samples(config)), "channel units",
                          "clean analysed cycle from its lines k ≤ K (an ideal anti-aliased record), S = 8K points", np.nan))
@@ -140,7 +156,7 @@ def create(path: Path, config: DatasetConfig, stored: Stored | bool = False) -> 
             "crankshaft_toml": Path(config.crankshaft_file).read_text(encoding="utf-8"),
             "engine_toml": Path(config.engine_file).read_text(encoding="utf-8"),
             "web_elements": np.array(config.webs, np.int16), "store_signals": stored.signals,
-            "store_phases": stored.phases,
+            "store_phases": stored.phases, "store_signatures": stored.signatures,
             # Provenance of the bits (simulate/numerics.py): the libraries and kernels of the process
             # that wrote the file; a worker that ran other kernels says so on stderr as it runs.
             "numerics": json.dumps(numerics_report(), sort_keys=True),
@@ -164,7 +180,7 @@ def create(path: Path, config: DatasetConfig, stored: Stored | bool = False) -> 
             d.attrs["units"] = fld.units
             d.attrs["description"] = fld.description
             d.dims[0].attach_scale(sample)
-            if fld.path in ("spectra", "spectra_phase", "signals"):
+            if fld.path in ("spectra", "spectra_phase", "crack_signature", "signals"):
                 d.dims[1].attach_scale(channel)
                 if fld.path != "signals":
                     d.dims[2].attach_scale(k)

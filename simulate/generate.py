@@ -71,10 +71,16 @@ def sample_signature(config: DatasetConfig, draw) -> tuple[np.ndarray, np.ndarra
     n_band = band_lines(config.half_orders, config.max_hz, draw.rpm, config.min_half_orders)
     case = sample_case(config, draw)
     r = run_fast(case.crankshaft, case.engine, case.point, case.crack, case.settings, config.fast_settings)
+    return crack_signature(config, r, n_band), np.array([r.crack_index[c] for c in config.channels]), bool(r.steady)
+
+
+def crack_signature(config: DatasetConfig, result, n_band: int) -> np.ndarray:
+    """A fast run's crack signature Z_k = 2 (c_k − c_k,closed), k = 1..n_band, as (channels, K)
+    complex64, NaN above the band (what :func:`sample_signature` and ``--store-signatures`` keep)."""
     sig = np.full((len(config.channels), config.half_orders), np.nan + 0j, np.complex64)
     for i, c in enumerate(config.channels):
-        sig[i, :n_band] = 2.0 * (r.line_phasors[c][1: n_band + 1] - r.closed_line_phasors[c][1: n_band + 1])
-    return sig, np.array([r.crack_index[c] for c in config.channels]), bool(r.steady)
+        sig[i, :n_band] = 2.0 * (result.line_phasors[c][1: n_band + 1] - result.closed_line_phasors[c][1: n_band + 1])
+    return sig
 
 
 def add_noise(lines: np.ndarray, healthy_lines: np.ndarray, snr_db: float,
@@ -110,7 +116,8 @@ def wrap_phase(phi: np.ndarray) -> np.ndarray:
 
 def simulate_sample(config: DatasetConfig, draw: SampleDraw, stored: Stored | bool = False) -> dict:
     """One sample: its simulation, noisy spectra, labels and params (keys = dataset paths); with
-    ``stored`` (a :class:`simulate.dataset.Stored`, or a bool for signals alone) its signals and phases."""
+    ``stored`` (a :class:`simulate.dataset.Stored`, or a bool for signals alone) its signals, phases
+    and crack signature."""
     from .fast import band_limited_cycle
 
     stored = Stored.of(stored)
@@ -125,6 +132,7 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, stored: Stored | bo
     phase = np.full((n_ch, n_k), np.nan) if stored.phases else None
     clean_index = np.full(n_ch, np.nan)
     signals = np.full((n_ch, signal_samples(config)), np.nan) if store_signals else None
+    signature = np.full((n_ch, n_k), np.nan + 0j, np.complex64) if stored.signatures else None
     cycles = switches = 0
     healthy = None
     try:
@@ -143,6 +151,8 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, stored: Stored | bo
             if store_signals:  # the band as an anti-aliased sensor records it (the lines k ≤ K)
                 signals = np.array([band_limited_cycle(r.line_phasors[c][: n_band + 1], signal_samples(config))
                                     for c in config.channels])
+            if signature is not None and draw.cracked:  # clean: the file's noise is not in it
+                signature = crack_signature(config, r, n_band)
     except (InputError, SolverError, ArithmeticError, np.linalg.LinAlgError) as exc:
         status, reason = FAILED, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     noisy = spectra.copy()
@@ -177,6 +187,8 @@ def simulate_sample(config: DatasetConfig, draw: SampleDraw, stored: Stored | bo
         out["signals"] = signals
     if noisy_phase is not None:
         out["spectra_phase"] = noisy_phase
+    if signature is not None:
+        out["crack_signature"] = signature
     return out
 
 
@@ -265,7 +277,8 @@ def _chunk_arrays(f, config: DatasetConfig, stored: Stored, rows: range) -> dict
 
 def _check_probe(prior: Path, probe: int, fresh: dict, stored: dict, resumed: bool = False) -> None:
     """The chunk simulated again must equal the earlier run's copy bit for bit (same code, same protocol)."""
-    for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db", "spectra_phase"):
+    for key in ("spectra", "labels/depth_ratio", "params/rpm_measured", "params/snr_db", "spectra_phase",
+                "crack_signature"):
         if key in fresh and not np.array_equal(fresh[key], stored[key], equal_nan=True):
             if resumed:
                 raise InputError(f"{prior}: chunk {probe} simulated again gives other {key} than the run "
@@ -299,6 +312,7 @@ def reuse_chunks(prior: Path, config: DatasetConfig, journal: Path, todo: list[i
                   ("engine file", a.get("engine_toml"), Path(config.engine_file).read_text(encoding="utf-8")),
                   ("--store-signals setting", bool(a.get("store_signals")), stored.signals),
                   ("--store-phases setting", bool(a.get("store_phases", False)), stored.phases),
+                  ("--store-signatures setting", bool(a.get("store_signatures", False)), stored.signatures),
                   ("crankcrack version", a.get("crankcrack_version"), package_version()))
         for what, theirs, ours in checks:
             if theirs != ours:
@@ -341,7 +355,7 @@ def _reuse_unfinished(prior: Path, config: DatasetConfig, journal: Path, todo: l
                  if found == f"{c.digest} {stored.identity}\n"), None)
     if full is None:
         raise InputError(f"--reuse {prior}: its unfinished run ({prior_journal}) is of another config, sample "
-                         "count or --store-signals/--store-phases setting; it cannot be reused")
+                         f"count or {Stored.SETTING}; it cannot be reused")
     held = _journal_chunks(prior_journal, full)
     usable = [n for n in todo if n in held and len(config.chunk(n)) == len(full.chunk(n))]
     if not usable:
@@ -391,13 +405,17 @@ def _executor_results(config: DatasetConfig, todo: list[int], workers: int, clie
 
 def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
              resume: bool = False, store_signals: bool = False, progress: bool = True,
-             reuse: str | Path | None = None, store_phases: bool = True) -> dict:
+             reuse: str | Path | None = None, store_phases: bool = True, store_signatures: bool = False) -> dict:
     """Make (or finish) the dataset file ``out``; returns a summary (see the module docstring).
 
-    ``store_signals``/``store_phases``: keep each sample's clean analysed cycle / the phase of
-    every noisy line too (simulate.dataset.Stored); neither changes the other datasets' bits.
-    Phases are kept by default because the shipped training config reads them
-    (``phase_inputs = "crank_angle"``); ``store_phases=False`` makes an amplitude-only file.
+    ``store_signals``/``store_phases``/``store_signatures``: keep each sample's clean analysed
+    cycle / the phase of every noisy line / each cracked sample's clean crack signature too
+    (simulate.dataset.Stored); none changes the other datasets' bits, and the signature is a
+    by-product of the run (the fast solver solves the crack held shut beside it), so it costs
+    file space, not simulation. Phases are kept by default because the shipped training config
+    reads them (``phase_inputs = "crank_angle"``); ``store_phases=False`` makes an amplitude-only
+    file. Signatures serve training's ``signature_transplant`` (``crankcrack signatures`` then
+    reads them from the file instead of simulating every cracked sample again).
 
     ``reuse``: a complete earlier file of the same protocol (e.g. a ``--samples`` prefix) whose
     samples are copied instead of simulated again (:func:`reuse_chunks`).
@@ -409,17 +427,17 @@ def generate(config: DatasetConfig, out: str | Path, workers: int = 1, scheduler
     if config.samples > MAX_SAMPLES:  # a --samples override skips the config's own check
         raise InputError(f"samples = {config.samples:,}: at most {MAX_SAMPLES:,} in one file")
     with sole_writer(output_file(out)):
-        return _generate(config, out, workers, scheduler, resume, store_signals, progress, reuse, store_phases)
+        return _generate(config, out, workers, scheduler, resume, progress, reuse,
+                         Stored(signals=store_signals, phases=store_phases, signatures=store_signatures))
 
 
 def _generate(config: DatasetConfig, out: str | Path, workers: int, scheduler: str | None, resume: bool,
-              store_signals: bool, progress: bool, reuse: str | Path | None, store_phases: bool) -> dict:
+              progress: bool, reuse: str | Path | None, stored: Stored) -> dict:
     import h5py
     from tqdm import tqdm
 
     out = Path(out)
     journal = journal_path(out)
-    stored = Stored(signals=store_signals, phases=store_phases)
     identity = f"{config.digest} {stored.identity}\n"
     if journal.is_dir():  # an unfinished run: it must be this one
         found = (journal / _JOURNAL_ID).read_text() if (journal / _JOURNAL_ID).is_file() else ""
@@ -427,7 +445,7 @@ def _generate(config: DatasetConfig, out: str | Path, workers: int, scheduler: s
             (journal / _JOURNAL_ID).write_text(identity)
             found = identity
         if found != identity:
-            raise InputError(f"{journal}: an unfinished run of another config (or --store-signals/--store-phases setting) "
+            raise InputError(f"{journal}: an unfinished run of another config (or {Stored.SETTING}) "
                              "is there; finish it with its own command, or delete the folder")
     elif out.exists():
         from .dataset import open_dataset
@@ -435,8 +453,7 @@ def _generate(config: DatasetConfig, out: str | Path, workers: int, scheduler: s
         f = open_dataset(out, allow_incomplete=True)  # foreign or damaged: one clear line
         try:
             same_config = f.attrs.get("config_sha256") == config.digest
-            same = (same_config and bool(f.attrs.get("store_signals")) == store_signals
-                    and bool(f.attrs.get("store_phases", False)) == store_phases)
+            same = same_config and Stored.of_file(f.attrs) == stored
             complete = bool(f.attrs.get("complete"))
         finally:
             f.close()
@@ -444,7 +461,7 @@ def _generate(config: DatasetConfig, out: str | Path, workers: int, scheduler: s
             return {**_summary(out, config, 0.0, 0), "already_complete": True}
         why = "unfinished, without journal"
         if complete:
-            why = "complete, another config" if not same_config else "complete, made with another --store-signals/--store-phases setting"
+            why = "complete, another config" if not same_config else f"complete, made with another {Stored.SETTING}"
         raise InputError(f"--out {out}: exists ({why}); choose another file or delete it")
     elif resume:
         raise InputError(f"--resume: nothing to resume at {out} (no file, no journal)")

@@ -9,6 +9,8 @@ the file stored for it — and writes their signatures clean, without the record
 learn's ``signature_transplant``: a crack shown on another healthy training engine at nearly its
 speed (learn/train.py). Every split's cracks are written; training takes its own split's only
 (learn.data.transplant_pool), so one file serves the random split, the speed split and any seed.
+A file made with ``crankcrack generate --store-signatures`` already keeps each cracked sample's
+signature (the same bits: it comes from the same run); they are then read from it, not simulated.
 
 The output (NPZ, written atomically) holds ``rows`` (file rows, ascending), ``signatures``
 (n, channels, K) complex64 with NaN above each sample's band, ``min_depth``/``max_depth``,
@@ -28,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import output_file, sole_writer, written_whole
-from .dataset import OK, dataset_hash, open_dataset, read
+from .dataset import OK, Stored, dataset_hash, open_dataset, read
 from .errors import InputError
 from .protocol import DatasetConfig, draw_sample
 from .workers import spawned_results
@@ -48,6 +50,7 @@ class SignaturePlan:
     max_depth: float
     rows: np.ndarray  # file rows of the cracked samples with min_depth < a/h ≤ max_depth, ascending
     stored_index: np.ndarray  # (rows, channels) the file's clean crack index of each
+    in_file: bool = False  # the file keeps them (`generate --store-signatures`): read, not simulated
 
     @property
     def identity(self) -> str:
@@ -86,11 +89,32 @@ def plan_signatures(data: str | Path, config: DatasetConfig, min_depth: float = 
         cracked = read(f, "labels/crack_present") == 1
         depth = read(f, "labels/depth_ratio")
         index = read(f, "meta/crack_index_clean")
+        in_file = Stored.of_file(a).signatures and "crack_signature" in f
     rows = np.flatnonzero((status == OK) & cracked & (depth > min_depth) & (depth <= max_depth))
     if rows.size == 0:
         raise InputError(f"{data}: no cracked sample with {min_depth} < a/h ≤ {max_depth}")
-    plan = SignaturePlan(data, dataset_hash(data), float(min_depth), float(max_depth), rows, index[rows])
+    plan = SignaturePlan(data, dataset_hash(data), float(min_depth), float(max_depth), rows, index[rows], in_file)
     return plan, config
+
+
+def signatures_in_file(plan: SignaturePlan, window: int = 1024) -> np.ndarray:
+    """The signatures of ``plan.rows`` as a ``--store-signatures`` file keeps them (crack_signature),
+    read ``window`` file rows at a time (memory bounded whatever the rows). Each must be there: a
+    cracked sample that ran has one wherever its spectrum has lines."""
+    parts = []
+    starts = np.unique(plan.rows // window) * window
+    with open_dataset(plan.data) as f:
+        for lo in starts:
+            rows = plan.rows[np.searchsorted(plan.rows, lo): np.searchsorted(plan.rows, lo + window)]
+            span = slice(int(lo), int(rows[-1]) + 1)
+            part = read(f, "crack_signature", span)[rows - lo]
+            lost = np.isfinite(read(f, "spectra", span)[rows - lo]) & ~np.isfinite(part)
+            if lost.any():
+                row = int(rows[np.flatnonzero(lost.any(axis=(1, 2)))[0]])
+                raise InputError(f"{plan.data}: crack_signature of row {row} is missing where its spectrum has lines "
+                                 "(a damaged file)")
+            parts.append(part.astype(np.complex64, copy=False))
+    return np.concatenate(parts)
 
 
 def signature_block(config: DatasetConfig, rows: np.ndarray, stored_index: np.ndarray) -> np.ndarray:
@@ -170,7 +194,7 @@ def _make_signatures(data, config: DatasetConfig, out: Path, min_depth: float, m
     plan, config = plan_signatures(data, config, min_depth, max_depth)
     journal = journal_path(out)
     summary = {"out": str(out), "data": str(data), "dataset_sha256": plan.dataset_sha256, "signatures": int(plan.rows.size),
-               "min_depth": plan.min_depth, "max_depth": plan.max_depth}
+               "min_depth": plan.min_depth, "max_depth": plan.max_depth, "read_from_file": plan.in_file}
     if not journal.is_dir() and out.exists():
         if _same_signatures(out, plan):
             return {**summary, "already_complete": True, "simulated_this_run": 0, "seconds": 0.0}
@@ -185,29 +209,32 @@ def _make_signatures(data, config: DatasetConfig, out: Path, min_depth: float, m
     else:
         journal.mkdir()
         (journal / "plan.json").write_text(plan.identity)
-    blocks = _journaled(journal, plan)
-    todo = [n for n in range(plan.n_blocks) if n not in blocks]
-    done = sum(plan.block(n).size for n in blocks)
-    if progress and blocks:
-        print(f"resuming: {done} signatures journaled", file=sys.stderr)
     started = time.perf_counter()
-    bar = tqdm(total=plan.rows.size, initial=done, unit="sim", desc=f"signatures {out.name}", file=sys.stderr,
-               disable=not progress, smoothing=0.05, mininterval=1.0)
-    try:
-        for number, sigs in _block_results(config, plan, todo, workers):
-            _save_block(journal, number, sigs)
-            blocks[number] = sigs
-            bar.update(sigs.shape[0])
-    finally:
-        bar.close()
-    signatures = np.concatenate([blocks[n] for n in range(plan.n_blocks)])
+    if plan.in_file:  # made by `generate --store-signatures`: the same bits, read in seconds
+        signatures, done = signatures_in_file(plan), plan.rows.size
+    else:
+        blocks = _journaled(journal, plan)
+        todo = [n for n in range(plan.n_blocks) if n not in blocks]
+        done = sum(plan.block(n).size for n in blocks)
+        if progress and blocks:
+            print(f"resuming: {done} signatures journaled", file=sys.stderr)
+        bar = tqdm(total=plan.rows.size, initial=done, unit="sim", desc=f"signatures {out.name}", file=sys.stderr,
+                   disable=not progress, smoothing=0.05, mininterval=1.0)
+        try:
+            for number, sigs in _block_results(config, plan, todo, workers):
+                _save_block(journal, number, sigs)
+                blocks[number] = sigs
+                bar.update(sigs.shape[0])
+        finally:
+            bar.close()
+        signatures = np.concatenate([blocks[n] for n in range(plan.n_blocks)])
     with written_whole(out, durable=True) as partial, open(partial, "wb") as fh:
         np.savez(fh, format=np.array(FORMAT), rows=plan.rows.astype(np.int64), signatures=signatures,
                  min_depth=np.array(plan.min_depth), max_depth=np.array(plan.max_depth), seed=np.array(-1),
                  dataset_sha256=np.array(plan.dataset_sha256))
     shutil.rmtree(journal)
     return {**summary, "already_complete": False, "simulated_this_run": int(plan.rows.size - done),
-            "seconds": time.perf_counter() - started}
+            "read_from_file": plan.in_file, "seconds": time.perf_counter() - started}
 
 
 def _same_signatures(path: Path, plan: SignaturePlan) -> bool:

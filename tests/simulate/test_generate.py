@@ -476,9 +476,49 @@ def test_store_phases_is_part_of_a_runs_identity(serial_run, tmp_path, capsys):
     assert main(["generate", str(SMOKE), "--out", str(grown), "--reuse", str(out), "--quiet", "--no-store-phases"]) == 2
     assert "--store-phases setting differs" in capsys.readouterr().err
     assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet", "--no-store-phases"]) == 2
-    assert "made with another --store-signals/--store-phases setting" in capsys.readouterr().err
+    assert f"made with another {Stored.SETTING}" in capsys.readouterr().err
     assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet", "--store-phases"]) == 0
     assert "already complete" in capsys.readouterr().out
+
+
+def test_store_signatures_keeps_every_other_bit_and_each_cracked_samples_own_signature(serial_run, smoke_config,
+                                                                                      tmp_path):
+    """--store-signatures adds crack_signature and changes no other bit; a cracked sample's is what
+    simulating its draw again on its own gives (simulate.generate.sample_signature, itself checked
+    against two independent runs below), a healthy or failed sample's is NaN."""
+    from threadpoolctl import threadpool_limits
+
+    from simulate.generate import sample_signature
+    from simulate.protocol import draw_sample
+
+    out = tmp_path / "sig.h5"
+    generate(smoke_config, out, workers=2, store_signatures=True, progress=False)
+    assert_identical(contents(serial_run[0]), contents(out))  # spectra, phases, labels and params
+    with h5py.File(out, "r") as f:
+        assert f.attrs["store_signatures"] and Stored.of_file(f.attrs) == Stored(phases=True, signatures=True)
+        sig, cracked = f["crack_signature"][()], f["labels/crack_present"][()] == 1
+        ok, amp = f["meta/status"][()] == OK, f["spectra"][()]
+    assert sig.dtype == np.complex64 and np.all(np.isnan(sig[~(cracked & ok)]))
+    assert (cracked & ok).sum() >= 5
+    for i in np.flatnonzero(cracked & ok):
+        with threadpool_limits(1):  # as the generator's workers
+            own = sample_signature(smoke_config, draw_sample(smoke_config, int(i)))[0]
+        assert np.array_equal(sig[i], own, equal_nan=True), i
+        assert np.array_equal(np.isnan(sig[i]), np.isnan(amp[i]))  # NaN exactly outside the band
+        assert np.abs(sig[i][np.isfinite(sig[i])]).max() > 0  # a crack that opens moves its lines
+
+
+def test_store_signatures_is_part_of_a_runs_identity(tmp_path, capsys):
+    out = tmp_path / "s.h5"
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet"]) == 0
+    with h5py.File(out, "r") as f:  # off by default
+        assert not f.attrs["store_signatures"] and "crack_signature" not in f
+    capsys.readouterr()
+    assert main(["generate", str(SMOKE), "--out", str(tmp_path / "g.h5"), "--reuse", str(out), "--quiet",
+                 "--store-signatures"]) == 2
+    assert "--store-signatures setting differs" in capsys.readouterr().err
+    assert main(["generate", str(SMOKE), "--out", str(out), "--samples", "8", "--quiet", "--store-signatures"]) == 2
+    assert f"made with another {Stored.SETTING}" in capsys.readouterr().err
 
 
 def test_sample_signature_is_the_cracked_lines_minus_the_same_engine_uncracked(smoke_config):

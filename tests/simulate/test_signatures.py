@@ -135,3 +135,38 @@ def test_the_cli_writes_what_the_api_writes_with_two_workers(smoke_file, full_ru
     with np.load(out) as z, np.load(full_run[0]) as whole:
         assert np.array_equal(z["signatures"], whole["signatures"], equal_nan=True)
         assert np.array_equal(z["rows"], whole["rows"])
+
+
+def test_a_file_made_with_store_signatures_is_read_not_simulated_and_gives_the_same_file(full_run, tmp_path,
+                                                                                        monkeypatch, capsys):
+    """`generate --store-signatures` then `signatures`: the same NPZ, bit for bit, as simulating
+    every crack again (full_run), with nothing simulated; a signature missing where the spectrum
+    has lines (a damaged file) is one line."""
+    config = load_config(SMOKE)
+    data = tmp_path / "kept.h5"
+    generate(config, data, workers=1, store_signatures=True, progress=False)
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated although the file keeps the signatures")
+
+    monkeypatch.setattr(signatures, "signature_block", no_simulation)
+    out = tmp_path / "read.npz"
+    assert main(["signatures", str(data), "--config", str(SMOKE), "--out", str(out), "--max-depth", "1",
+                 "--quiet"]) == 0
+    assert "read from" in capsys.readouterr().out
+    with np.load(out) as z, np.load(full_run[0]) as whole:
+        for key in whole.files:
+            assert np.array_equal(z[key], whole[key], equal_nan=z[key].dtype.kind in "fc"), key
+    assert not signatures.journal_path(out).exists()
+    plan, _ = signatures.plan_signatures(data, config, max_depth=1.0)
+    assert plan.in_file
+    assert np.array_equal(signatures.signatures_in_file(plan, window=3), signatures.signatures_in_file(plan),
+                          equal_nan=True)  # any read window: the same rows
+    with h5py.File(data, "r+") as f:
+        row = int(plan.rows[1])
+        f["crack_signature"][row] = np.full(f["crack_signature"].shape[1:], np.nan, np.complex64)
+    assert main(["signatures", str(data), "--config", str(SMOKE), "--out", str(tmp_path / "bad.npz"),
+                 "--max-depth", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"crack_signature of row {row} is missing" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "bad.npz").exists()
