@@ -89,7 +89,9 @@ def plan_signatures(data: str | Path, config: DatasetConfig, min_depth: float = 
         cracked = read(f, "labels/crack_present") == 1
         depth = read(f, "labels/depth_ratio")
         index = read(f, "meta/crack_index_clean")
-        in_file = Stored.of_file(a).signatures and "crack_signature" in f
+        in_file = Stored.of_file(a).signatures
+        if in_file and "crack_signature" not in f:
+            raise InputError(f"{data}: damaged dataset: made with --store-signatures, but crack_signature is missing")
     rows = np.flatnonzero((status == OK) & cracked & (depth > min_depth) & (depth <= max_depth))
     if rows.size == 0:
         raise InputError(f"{data}: no cracked sample with {min_depth} < a/h ≤ {max_depth}")
@@ -206,13 +208,13 @@ def _make_signatures(data, config: DatasetConfig, out: Path, min_depth: float, m
             raise InputError(f"{journal}: an unfinished run of another file or depth range is there; finish it with "
                              "its own command, or delete the folder")
         ident.write_text(plan.identity)
-    else:
-        journal.mkdir()
-        (journal / "plan.json").write_text(plan.identity)
     started = time.perf_counter()
-    if plan.in_file:  # made by `generate --store-signatures`: the same bits, read in seconds
+    if plan.in_file:  # made by `generate --store-signatures`: the same bits, read in seconds, no journal
         signatures, done = signatures_in_file(plan), plan.rows.size
     else:
+        if not journal.is_dir():
+            journal.mkdir()
+            (journal / "plan.json").write_text(plan.identity)
         blocks = _journaled(journal, plan)
         todo = [n for n in range(plan.n_blocks) if n not in blocks]
         done = sum(plan.block(n).size for n in blocks)
@@ -232,9 +234,10 @@ def _make_signatures(data, config: DatasetConfig, out: Path, min_depth: float, m
         np.savez(fh, format=np.array(FORMAT), rows=plan.rows.astype(np.int64), signatures=signatures,
                  min_depth=np.array(plan.min_depth), max_depth=np.array(plan.max_depth), seed=np.array(-1),
                  dataset_sha256=np.array(plan.dataset_sha256))
-    shutil.rmtree(journal)
+    if journal.is_dir():
+        shutil.rmtree(journal)
     return {**summary, "already_complete": False, "simulated_this_run": int(plan.rows.size - done),
-            "read_from_file": plan.in_file, "seconds": time.perf_counter() - started}
+            "seconds": time.perf_counter() - started}
 
 
 def _same_signatures(path: Path, plan: SignaturePlan) -> bool:

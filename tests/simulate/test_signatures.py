@@ -169,4 +169,8 @@ def test_a_file_made_with_store_signatures_is_read_not_simulated_and_gives_the_s
                  "--max-depth", "1", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert f"crack_signature of row {row} is missing" in err and len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "bad.npz").exists()
+    assert not (tmp_path / "bad.npz").exists() and not signatures.journal_path(tmp_path / "bad.npz").exists()
+    with h5py.File(data, "r+") as f:
+        del f["crack_signature"]
+    with pytest.raises(InputError, match="made with --store-signatures, but crack_signature is missing"):
+        signatures.plan_signatures(data, config, max_depth=1.0)
