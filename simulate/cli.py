@@ -939,6 +939,9 @@ def _cmd_report(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description="Cracked-crankshaft vibration: physics, datasets, "
                      "crack classifier.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    from .runfile import package_version
+
+    parser.add_argument("--version", action="version", version=f"{PROG} {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("modes", help="natural frequencies and mode shapes of a crankshaft",

@@ -153,3 +153,13 @@ def test_validate_crack_slant_angle_errors_are_one_line(capsys, args, field):
     assert main(["validate-crack", *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and field in err
+
+
+def test_version_is_the_installed_packages(capsys):
+    import tomllib
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    declared = tomllib.loads((Path(__file__).resolve().parents[2] / "pyproject.toml").read_text())["project"]["version"]
+    assert capsys.readouterr().out.strip() == f"crankcrack {declared}"
