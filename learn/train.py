@@ -471,3 +471,45 @@ def load_model(path: str | Path) -> tuple[CrackNet, dict]:
         raise InputError(f"--model {path}: an ensemble of {len(ckpt['members'])} runs, not a single run "
                          "(read it with learn.ensemble.load_predictor)")
     return model_from_checkpoint(ckpt, path), ckpt
+
+
+def weights_digest(state_dicts) -> str:
+    """SHA-256 of networks' weights (each tensor's name, dtype, shape and bytes, in order): one line
+    that two machines' runs of the same data and seed must share (bit-identical training)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for state in state_dicts:
+        for name, tensor in state.items():
+            t = tensor.detach().cpu().contiguous()
+            h.update(f"{name}:{t.dtype}:{tuple(t.shape)}".encode())
+            h.update(t.numpy().tobytes())
+    return h.hexdigest()
+
+
+def describe_checkpoint(path: str | Path) -> dict:
+    """What a model checkpoint (one run's, or an ensemble's) holds, for `crankcrack info`: the data
+    it was trained on, its inputs, its training, its calibration and a digest of its weights."""
+    ckpt = read_checkpoint(path)
+    ensemble = ckpt.get("kind") == "ensemble"
+    members = ckpt["members"] if ensemble else [ckpt]
+    first = members[0]
+    history = [m.get("history", []) for m in members]
+    return {
+        "kind": "ensemble" if ensemble else "model", "path": str(path), "members": len(members),
+        "member_runs": ckpt.get("member_runs") if ensemble else None,
+        "dataset_path": first.get("dataset_path"), "dataset_sha256": first.get("dataset_sha256"),
+        "dataset_schema_version": first.get("dataset_schema_version"),
+        "channels": first.get("channels"), "half_orders": first.get("half_orders"),
+        "band_max_hz": first.get("band_max_hz"), "web_elements": first.get("web_elements"),
+        "phase_inputs": first.get("phase_inputs"), "relative_levels": first.get("relative_levels"),
+        "healthy_table": first.get("healthy_table"),
+        "seed": [m.get("train_config", {}).get("seed") for m in members],
+        "init_seed": [m.get("train_config", {}).get("init_seed") for m in members],
+        "epochs_run": [len(h) for h in history], "best_epoch": [m.get("best_epoch") for m in members],
+        "training_rpm": ckpt.get("training_rpm"), "split_sha256": ckpt.get("split_sha256"),
+        "temperature": ckpt.get("temperature"), "depth_interval_margin": ckpt.get("depth_interval_margin"),
+        "parameters": int(sum(t.numel() for t in model_from_checkpoint(first, path).parameters())),  # a run's
+        "weights_sha256": weights_digest(m["state_dict"] for m in members),
+        "numerics": ckpt.get("numerics"),
+    }

@@ -803,6 +803,88 @@ def _cmd_signatures(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- info
+
+
+def _span(values, fmt: str, unit: str = "") -> str:
+    return "none" if values is None else f"{values[0]:{fmt}}–{values[1]:{fmt}}{unit}"
+
+
+def _kernels(numerics: dict | None) -> str:
+    if not numerics:
+        return "not recorded"
+    parts = [f"OpenBLAS {numerics.get('blas_core') or '?'}", f"numpy {numerics.get('numpy', '?')}"]
+    if numerics.get("torch"):
+        parts.append(f"torch {numerics['torch']} ({numerics.get('torch_cpu_capability', '?')})")
+    return ", ".join(parts) + f", {numerics.get('machine', '?')}"
+
+
+def _dataset_lines(d: dict) -> list[str]:
+    state = "complete" if d["complete"] else "unfinished"
+    failed = ", ".join(f"{k}: {v}" for k, v in d["failure_reasons"].items())
+    stored = ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in d["stored"].items())
+    return [
+        f"{d['path']}: crankcrack dataset (schema version {d['schema_version']}), made by crankcrack "
+        f"{d['crankcrack_version']}, {state} ({d['chunks_done']}/{d['chunks']} chunks)",
+        f"  samples         {d['samples']}: {d['ok']} ok ({d['cracked']} cracked, {d['healthy']} healthy), "
+        f"{d['failed']} failed{f' ({failed})' if failed else ''}, {d['pending']} pending",
+        f"  cracks          a/h {_span(d['depth_ratio'], '.3f')} on webs {', '.join(map(str, d['web_elements']))}",
+        f"  speeds, noise   {_span(d['rpm'], '.0f', ' rpm')}; SNR {_span(d['snr_db'], '.1f', ' dB')}"
+        + (f" ({d['noise_free']} noise-free)" if d["noise_free"] else ""),
+        f"  lines           {len(d['channels'])} channels × {d['half_orders']} half-orders ({', '.join(d['channels'])})",
+        f"  stored          {stored}",
+        f"  protocol        {d['config_source']} (config sha256 {d['config_sha256']})",
+        f"  dataset sha256  {d['dataset_sha256'] or 'none until complete'}",
+        f"  kernels         {_kernels(d['numerics'])}",
+        f"  size            {d['bytes'] / 1e6:.1f} MB ({d['bytes'] / max(d['samples'], 1) / 1e3:.1f} kB a sample)",
+    ]
+
+
+def _model_lines(d: dict) -> list[str]:
+    runs = "one run" if d["kind"] == "model" else f"an ensemble of {d['members']} runs"
+    table = d["healthy_table"]["path"] if d["healthy_table"] else "none"
+    seeds = ", ".join(f"{s}" + ("" if i is None or i == s else f" (init {i})") for s, i in zip(d["seed"], d["init_seed"]))
+    epochs = ", ".join(f"{b} of {e}" for b, e in zip(d["best_epoch"], d["epochs_run"]))
+    return [
+        f"{d['path']}: crankcrack model ({runs}), {d['parameters']:,} parameters"
+        + (" a run" if d["members"] > 1 else ""),
+        f"  weights sha256  {d['weights_sha256']}",
+        f"  trained on      {d['dataset_path']} (dataset sha256 {d['dataset_sha256']})",
+        f"  inputs          {len(d['channels'])} channels × {d['half_orders']} half-orders"
+        + (f" to {d['band_max_hz']:g} Hz" if d["band_max_hz"] else "")
+        + f"; phases {d['phase_inputs']}; relative levels {'yes' if d['relative_levels'] else 'no'}; healthy table {table}",
+        f"  training        seed {seeds}; best epoch {epochs}; reported speeds {_span(d['training_rpm'], '.0f', ' rpm')}",
+        f"  calibration     temperature {d['temperature']:.4g}, depth interval margin {d['depth_interval_margin']:.4g}",
+        f"  split sha256    {d['split_sha256']}",
+        f"  kernels         {_kernels(d['numerics'])}",
+    ]
+
+
+def _cmd_info(args) -> int:
+    path = Path(args.path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    import h5py
+
+    if h5py.is_hdf5(path):
+        from .dataset import describe_dataset
+
+        described, lines = describe_dataset(path), _dataset_lines
+    else:
+        from learn.train import describe_checkpoint
+
+        try:
+            described = describe_checkpoint(path)
+        except InputError:
+            raise InputError(f"{path}: neither a crankcrack dataset (HDF5) nor a model checkpoint") from None
+        lines = _model_lines
+    if args.json:
+        print(json.dumps(described))
+    else:
+        print("\n".join(lines(described)))
+    return 0
+
+
 # ----------------------------------------------------------------------------- learn: train, evaluate, diagnose
 
 
@@ -1101,6 +1183,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_cmd_signatures)
+
+    p = sub.add_parser("info", help="what a dataset file or a model checkpoint holds (provenance, contents, hashes)",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("path", metavar="FILE.h5|model.pt", help="a `generate` dataset (finished or not) or a `train`/`ensemble` model")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(handler=_cmd_info)
 
     p = sub.add_parser("train", help="train the crack classifier on a dataset file",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)

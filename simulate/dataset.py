@@ -259,3 +259,49 @@ def dataset_hash(path) -> str:
         for key in ("spectra", "labels/crack_present", "labels/depth_ratio", "labels/web_index", "params/rpm_measured"):
             h.update(np.ascontiguousarray(read(f, key)).tobytes())
     return h.hexdigest()
+
+
+def describe_dataset(path: str | Path) -> dict:
+    """What a dataset file holds, for `crankcrack info`: its provenance, progress, samples,
+    labels' ranges, stored extras and (once complete) :func:`dataset_hash`. An unfinished run is
+    described too; a foreign or damaged file is one InputError line (:func:`open_dataset`)."""
+    path = Path(path)
+    with open_dataset(path, allow_incomplete=True) as f:
+        a = f.attrs
+        status = read(f, "meta/status")
+        cracked = (read(f, "labels/crack_present") == 1) & (status == OK)
+        depth, rpm = read(f, "labels/depth_ratio"), read(f, "params/rpm")
+        snr = read(f, "params/snr_db") if "params/snr_db" in f else np.full(status.shape, np.nan)
+        # Only the failed rows: an unfinished file's unwritten strings cannot be read back (HDF5).
+        failed_rows = np.flatnonzero(status == FAILED)
+        reasons = read(f, "meta/failure_reason", failed_rows) if failed_rows.size and "meta/failure_reason" in f else []
+        done = read(f, "meta/chunk_done")
+        ok = status == OK
+        finite_snr = snr[ok & np.isfinite(snr)]
+
+        def span(values):
+            return [float(values.min()), float(values.max())] if values.size else None
+
+        failures: dict[str, int] = {}
+        for r in reasons:
+            key = (r.decode() if isinstance(r, bytes) else str(r)).split(":")[0]
+            failures[key] = failures.get(key, 0) + 1
+        described = {
+            "kind": "dataset", "path": str(path), "schema": str(a.get("schema")), "schema_version": int(a["schema_version"]),
+            "crankcrack_version": str(a.get("crankcrack_version", "")), "complete": bool(a.get("complete", False)),
+            "chunks_done": int(np.count_nonzero(done)), "chunks": int(done.size), "samples": int(status.size),
+            "ok": int(np.count_nonzero(ok)), "failed": int(np.count_nonzero(status == FAILED)),
+            "pending": int(np.count_nonzero(status == PENDING)), "failure_reasons": failures,
+            "cracked": int(np.count_nonzero(cracked)), "healthy": int(np.count_nonzero(ok & ~cracked)),
+            "depth_ratio": span(depth[cracked]), "rpm": span(rpm[ok]),
+            "snr_db": span(finite_snr), "noise_free": int(np.count_nonzero(ok) - finite_snr.size),
+            "channels": [c.decode() if isinstance(c, bytes) else str(c) for c in f["axes/channel"][:]],
+            "half_orders": int(f["spectra"].shape[2]), "web_elements": [int(w) for w in a.get("web_elements", [])],
+            "stored": {"phases": Stored.of_file(a).phases, "signals": Stored.of_file(a).signals,
+                       "signatures": Stored.of_file(a).signatures},
+            "config_source": str(a.get("config_source", "")), "config_sha256": str(a.get("config_sha256", "")),
+            "numerics": json.loads(a["numerics"]) if "numerics" in a else None,
+            "bytes": path.stat().st_size,
+        }
+    described["dataset_sha256"] = dataset_hash(path) if described["complete"] else None
+    return described

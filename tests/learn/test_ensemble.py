@@ -6,6 +6,7 @@ predict as a single run is scored, never through the ensemble code under test.""
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -97,6 +98,13 @@ def test_evaluate_and_diagnose_read_an_ensemble_as_one_model(members, learnable,
     assert main(["ensemble", *map(str, members[:2]), "--out", str(ens)]) == 0
     printed = capsys.readouterr().out
     assert "ensemble" in printed and str(members[1]) in printed
+    assert main(["info", str(ens / "model.pt"), "--json"]) == 0  # what it is made of, as `info` tells it
+    told = json.loads(capsys.readouterr().out)
+    assert (told["kind"], told["members"]) == ("ensemble", 2)
+    assert told["member_runs"] == [str(Path(r).resolve()) for r in members[:2]]
+    for run in members[:2]:  # its digest is of its members' weights together, not of either one
+        assert main(["info", str(Path(run) / "model.pt"), "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["weights_sha256"] != told["weights_sha256"]
     m = evaluate(ens / "model.pt", learnable, tmp_path / "eval", resamples=20, progress=False, figures=False)
     assert set(METRIC_KEYS) <= set(m["model"]) and m["model"]["presence_auc"] > 0.75
     assert m["test"]["simulations"] == np.load(members[0] / "split.npz")["test"].size  # the run's test split

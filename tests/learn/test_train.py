@@ -940,3 +940,35 @@ def test_signature_transplant_is_deterministic_changes_training_and_refuses_fore
     toml.write_text('signature_transplant = 1.5\nsignatures = "sig.npz"\n')
     assert main(["train", "--data", str(learnable), "--out", str(tmp_path / "r"), "--config", str(toml)]) == 2
     assert "signature_transplant = 1.5" in capsys.readouterr().err
+
+
+def test_info_names_a_models_data_training_and_weights(run, learnable, tmp_path, capsys):
+    """`crankcrack info model.pt`: the data's hash and the training's figures as the file and the
+    training summary give them, the network's size as torch counts it, and a weights digest that a
+    one-ulp change of one weight moves."""
+    model_path = run[0] / "model.pt"
+    assert main(["info", str(model_path), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    model, ckpt = load_model(model_path)
+    assert d["kind"] == "model" and d["members"] == 1 and d["dataset_sha256"] == dataset_hash(learnable)
+    assert d["parameters"] == sum(p.numel() for p in model.parameters())
+    assert d["best_epoch"] == [run[1]["best_epoch"]] and d["epochs_run"] == [run[1]["epochs_run"]]
+    assert d["seed"] == [TINY.seed] and d["half_orders"] == ckpt["half_orders"]
+    same = tmp_path / "same.pt"
+    torch.save(torch.load(model_path, weights_only=True), same)
+    nudged = torch.load(model_path, weights_only=True)
+    name = next(iter(nudged["state_dict"]))
+    flat = nudged["state_dict"][name].view(-1)
+    flat[0] = torch.nextafter(flat[0], torch.tensor(float("inf")))
+    torch.save(nudged, tmp_path / "nudged.pt")
+    digests = []
+    for path in (same, tmp_path / "nudged.pt"):
+        assert main(["info", str(path), "--json"]) == 0
+        digests.append(json.loads(capsys.readouterr().out)["weights_sha256"])
+    assert digests[0] == d["weights_sha256"] != digests[1]
+    assert main(["info", str(model_path)]) == 0
+    assert f"weights sha256  {d['weights_sha256']}" in capsys.readouterr().out
+    (tmp_path / "notes.txt").write_text("not a model")
+    assert main(["info", str(tmp_path / "notes.txt")]) == 2
+    err = capsys.readouterr().err
+    assert "neither a crankcrack dataset" in err and err.count("\n") == 1

@@ -547,3 +547,63 @@ def test_sample_signature_is_the_cracked_lines_minus_the_same_engine_uncracked(s
     assert np.max(np.abs(sig[:, :n_band] - (z_crack - z_twin)) / scale) < 1e-5
     assert np.max(np.abs(sig[:, :n_band]) / scale) > 1e-3  # the crack does act
     assert np.allclose(index, [r.crack_index[c] for c in smoke_config.channels], rtol=1e-12)
+
+
+def test_info_describes_a_file_from_what_it_holds(serial_run, smoke_config, tmp_path, monkeypatch, capsys):
+    """`crankcrack info` on a finished file: its counts, ranges and hash as read from the file on
+    their own; on an unfinished run's file: its progress and no hash; a foreign file: one line."""
+    from simulate.dataset import dataset_hash
+
+    out = serial_run[0]
+    assert main(["info", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    with h5py.File(out, "r") as f:
+        status, cracked = f["meta/status"][()], f["labels/crack_present"][()] == 1
+        depth, rpm = f["labels/depth_ratio"][()], f["params/rpm"][()]
+    ok = status == OK
+    assert (d["samples"], d["ok"], d["failed"], d["pending"]) == (smoke_config.samples, ok.sum(), (status == FAILED).sum(), 0)
+    assert (d["cracked"], d["healthy"]) == ((ok & cracked).sum(), (ok & ~cracked).sum())
+    assert d["depth_ratio"] == [depth[ok & cracked].min(), depth[ok & cracked].max()]
+    assert d["rpm"] == [rpm[ok].min(), rpm[ok].max()]
+    assert d["complete"] and d["dataset_sha256"] == dataset_hash(out) and d["config_sha256"] == smoke_config.digest
+    assert d["stored"] == {"phases": True, "signals": False, "signatures": False}
+    assert d["channels"] == list(smoke_config.channels) and d["half_orders"] == smoke_config.half_orders
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert f"dataset sha256  {d['dataset_sha256']}" in text and "complete (" in text
+    assert ok[[1, 4]].all()
+    marked = tmp_path / "marked.h5"  # two failed samples, as a run records them
+    marked.write_bytes(out.read_bytes())
+    with h5py.File(marked, "r+") as f:
+        f["meta/status"][[1, 4]] = FAILED
+        f["meta/failure_reason"][1] = "SolverError: fast solver: not steady"
+        f["meta/failure_reason"][4] = "SolverError: another"
+    assert main(["info", str(marked), "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)
+    assert (m["ok"], m["failed"], m["failure_reasons"]) == (d["ok"] - 2, 2, {"SolverError": 2})
+
+    import simulate.generate as gen  # a run killed after its first chunk: the file it leaves
+
+    real = gen.simulate_chunk
+    calls = []
+
+    def crash_after_one(config, number, stored=False):
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(number)
+        return real(config, number, stored)
+
+    monkeypatch.setattr(gen, "simulate_chunk", crash_after_one)
+    with pytest.raises(KeyboardInterrupt):
+        generate(smoke_config, tmp_path / "cut.h5", progress=False)
+    assert main(["info", str(tmp_path / "cut.h5"), "--json"]) == 0
+    cut = json.loads(capsys.readouterr().out)
+    assert not cut["complete"] and cut["dataset_sha256"] is None
+    assert (cut["chunks_done"], cut["ok"] + cut["failed"]) == (1, smoke_config.chunk_size)
+    assert cut["pending"] == smoke_config.samples - smoke_config.chunk_size
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as f:
+        f["x"] = np.zeros(2)
+    assert main(["info", str(foreign)]) == 2
+    err = capsys.readouterr().err
+    assert "not a crankcrack dataset" in err and err.count("\n") == 1
