@@ -19,8 +19,10 @@ machine, at the price of other bits). OpenBLAS is also told its L2 size, since i
 products by it, and MKL is put in its conditional-numerical-reproducibility mode (fixed cache
 sizes, deterministic reductions): Intel promises equal results there on every Intel CPU with AVX2;
 on AMD CPUs MKL runs its automatic branch in that mode, capped at AVX2. On a CPU without AVX2, or
-where the CPU cannot be read (not Linux), nothing is pinned. Nothing here is checked across two
-machine types yet: the machines these figures come from have no AVX-512.
+where the CPU cannot be read (not Linux), nothing is pinned. Checked across two machine types for
+a dataset (2026-12-24): the 5,000-sample 30 dB test set made on an AMD EPYC with AVX-512 has the
+dataset hash an AVX2 machine gave it, where the libraries' own choice there (OpenBLAS SkylakeX)
+changes its spectra; no model has been compared across machine types yet.
 """
 
 from __future__ import annotations
