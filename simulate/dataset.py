@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import h5py
@@ -297,8 +297,7 @@ def describe_dataset(path: str | Path) -> dict:
             "snr_db": span(finite_snr), "noise_free": int(np.count_nonzero(ok) - finite_snr.size),
             "channels": [c.decode() if isinstance(c, bytes) else str(c) for c in f["axes/channel"][:]],
             "half_orders": int(f["spectra"].shape[2]), "web_elements": [int(w) for w in a.get("web_elements", [])],
-            "stored": {"phases": Stored.of_file(a).phases, "signals": Stored.of_file(a).signals,
-                       "signatures": Stored.of_file(a).signatures},
+            "stored": asdict(Stored.of_file(a)),
             "config_source": str(a.get("config_source", "")), "config_sha256": str(a.get("config_sha256", "")),
             "numerics": json.loads(a["numerics"]) if "numerics" in a else None,
             "bytes": path.stat().st_size,
