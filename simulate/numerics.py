@@ -22,7 +22,8 @@ on AMD CPUs MKL runs its automatic branch in that mode, capped at AVX2. On a CPU
 where the CPU cannot be read (not Linux), nothing is pinned. Checked across two machine types for
 a dataset (2026-12-24): the 5,000-sample 30 dB test set made on an AMD EPYC with AVX-512 has the
 dataset hash an AVX2 machine gave it, where the libraries' own choice there (OpenBLAS SkylakeX)
-changes its spectra; no model has been compared across machine types yet.
+changes its spectra; so has the 45k training file, and the acceptance model trained on it there
+repeats its recorded figures to every printed digit (weights not compared bit for bit).
 """
 
 from __future__ import annotations
