@@ -875,7 +875,9 @@ def _cmd_info(args) -> int:
 
         try:
             described = describe_checkpoint(path)
-        except InputError:
+        except InputError as exc:  # a checkpoint of another version keeps its own line
+            if "not a crankcrack model checkpoint" not in str(exc):
+                raise
             raise InputError(f"{path}: neither a crankcrack dataset (HDF5) nor a model checkpoint") from None
         lines = _model_lines
     if args.json:
