@@ -42,12 +42,15 @@ demo: $(STAMP)
 	@echo "                    $(CURDIR)/reports/model_report.html"
 	@echo "Data, model and evaluation: $(CURDIR)/runs/demo/"
 
-# Issue 7's acceptance figures from nothing, ≈ 3.5 h on 2 cores (README, "Results on the realistic
+# Issue 7's acceptance figures from nothing, ≈ 3.2 h on 2 cores (README, "Results on the realistic
 # protocol"): the 45,000-simulation training file (85 min) and the 5,000-simulation 30 dB test file,
-# the crack signatures (17.5 min), the acceptance model (≈ 9 min), its evaluation against the
-# baselines (≈ 17 min) and four speed-split runs (≈ 8 min each) scored by speed_extrapolation.py.
+# the crack signatures, the acceptance model (≈ 9 min), its evaluation against the baselines
+# (≈ 17 min) and four speed-split runs (≈ 8 min each) scored by speed_extrapolation.py.
 # Each step leaves a stamp in runs/acceptance/ when it has finished: rerunning `make acceptance`
 # skips finished steps, and an interrupted generate or signatures run resumes where it stopped.
+# A new 45k file keeps its crack signatures (`generate --store-signatures`: the same dataset hash,
+# ≈ 950 MB instead of ≈ 570), which `signatures` then reads in seconds; a file already there, whole
+# or partial, made without them is resumed as it was made, and its signatures are simulated (17.5 min).
 ACC := runs/acceptance
 SPEED_SEEDS := 0 1 2 3
 acceptance: $(ACC)/.evaluated $(ACC)/speed_extrapolation.txt
@@ -57,7 +60,15 @@ acceptance: $(ACC)/.evaluated $(ACC)/speed_extrapolation.txt
 
 $(ACC)/.data45k: | $(STAMP)
 	@mkdir -p $(ACC)
-	OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases
+	@if [ -f runs/union_intact45k.h5 ] && ! $(CC) info runs/union_intact45k.h5 --json 2>/dev/null | \
+	    $(PY) -c 'import json, sys; t = sys.stdin.read(); sys.exit(bool(t) and not json.loads(t)["stored"]["signatures"])'; then \
+	  echo "runs/union_intact45k.h5 was started without --store-signatures: resumed so, its signatures simulated next"; \
+	  echo "OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases"; \
+	  OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases; \
+	else \
+	  echo "OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases --store-signatures"; \
+	  OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases --store-signatures; \
+	fi
 	@touch $@
 
 $(ACC)/.test30db: | $(STAMP)
@@ -65,7 +76,8 @@ $(ACC)/.test30db: | $(STAMP)
 	OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact_snr30.toml --samples 5000 --out runs/union_intact_snr30.h5 --workers 2 --store-phases
 	@touch $@
 
-# train_transplant_45k.toml reads its signatures from runs/signatures45k.npz.
+# train_transplant_45k.toml reads its signatures from runs/signatures45k.npz; `signatures` reads them
+# from the 45k file when it keeps them, and simulates them otherwise.
 $(ACC)/.signatures: $(ACC)/.data45k
 	OMP_NUM_THREADS=1 $(CC) signatures runs/union_intact45k.h5 --config data/configs/realistic_union_intact.toml --max-depth 0.2 --out runs/signatures45k.npz --workers 2
 	@touch $@
