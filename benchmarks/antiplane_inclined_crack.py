@@ -11,6 +11,7 @@ that simulate/crack.py carries as INCLINED_MODE3_FACTOR (≈ 10 s per depth):
 
 import argparse
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from simulate.antiplane import inclined_mode3_factor

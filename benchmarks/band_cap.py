@@ -19,6 +19,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import h5py
 import numpy as np
 

@@ -13,6 +13,7 @@ the AUC (a/h ≥ 10%) per speed bin with the full-band model on the same test si
 import argparse
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from sklearn.metrics import roc_auc_score
 

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import sys
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 import simulate.crack as cr

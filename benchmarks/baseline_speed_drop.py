@@ -27,6 +27,7 @@ import csv
 import json
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from learn.metrics import auc_subset

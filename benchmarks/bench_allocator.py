@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 WORKER = r"""
 import json, resource, sys, time
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import torch
 from learn.model import CrackNet, ModelConfig
 from learn.train import _losses, load_train_config

@@ -10,6 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from sklearn.metrics import roc_auc_score
 

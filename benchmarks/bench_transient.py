@@ -17,6 +17,7 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import simulate  # noqa: E402, F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np  # noqa: E402
 
 from simulate.assembly import Crack  # noqa: E402

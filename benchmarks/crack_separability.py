@@ -14,6 +14,7 @@ threshold per speed band (resonances sit at fixed Hz, so the healthy spread depe
 import argparse
 import json
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from sklearn.metrics import roc_auc_score
 

@@ -26,6 +26,7 @@ import json
 import math
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 import simulate.crack as crack

@@ -39,6 +39,7 @@ from dataclasses import replace
 from multiprocessing import Pool
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from scipy.optimize import least_squares
 

@@ -14,6 +14,7 @@ import argparse
 import time
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from simulate.assembly import Crack

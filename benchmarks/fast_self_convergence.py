@@ -39,6 +39,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from simulate.assembly import Crack

@@ -18,6 +18,7 @@ a healthy engine from the nominal one against the noise.
 import argparse
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import h5py
 import numpy as np
 

@@ -13,6 +13,7 @@ again on a mesh twice as fine):
 
 import argparse
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 import simulate.crack as cr

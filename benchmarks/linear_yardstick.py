@@ -12,6 +12,7 @@ half of it (the truth of ``benchmarks/fast_vs_reference.py``), all harmonics exc
 import argparse
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from simulate.crankshaft import load_crankshaft

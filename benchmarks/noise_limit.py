@@ -33,6 +33,7 @@ from dataclasses import replace
 from multiprocessing import Pool
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from scipy.stats import norm
 

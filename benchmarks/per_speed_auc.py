@@ -11,6 +11,7 @@ and with ``--bootstrap N`` the 95% interval of the whole-file AUCs over N resamp
 import argparse
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from learn.data import Normalizer, read_features, read_table
 from learn.metrics import auc_subset

@@ -20,6 +20,7 @@ convergence log₂(|L(4h) − L(2h)| / |L(2h) − L(h)|) of the three finest is 
 import argparse
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from simulate.assembly import Crack

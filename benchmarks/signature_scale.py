@@ -34,6 +34,7 @@ import sys
 from multiprocessing import Pool
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from simulate.dataset import OK, open_dataset, read

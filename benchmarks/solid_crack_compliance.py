@@ -27,6 +27,7 @@ import re
 import subprocess
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 from simulate.crack import CRACK_MODELS, crack_flexibility, crack_flexibility_along_front, torsion_stresses

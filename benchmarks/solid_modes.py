@@ -30,6 +30,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,6 +14,7 @@ the one the network reads the speed from.
 
 import argparse
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from sklearn.metrics import roc_auc_score
 

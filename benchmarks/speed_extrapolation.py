@@ -24,6 +24,7 @@ phasors; runs that differ only in their start").
 
 import argparse
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 from sklearn.metrics import roc_auc_score
 

@@ -29,6 +29,7 @@ import math
 import sys
 from pathlib import Path
 
+import simulate  # noqa: F401  (first: pins the numerical kernels before numpy loads, as the CLI does)
 import numpy as np
 
 import simulate.crack as cr

@@ -104,3 +104,34 @@ def test_reuse_freed_memory_is_glibc_only_and_says_whether_it_acted(monkeypatch)
     monkeypatch.setattr(platform, "system", lambda: "Darwin")
     monkeypatch.setattr(platform, "libc_ver", lambda *a, **k: ("glibc", "2.36"))
     assert numerics.reuse_freed_memory() is False
+
+
+# The libraries that read a pin when they load (simulate/numerics.py's PINS), or load one that does.
+_PINNED_LIBRARIES = {"numpy", "scipy", "h5py", "torch", "sklearn", "matplotlib", "numba", "threadpoolctl"}
+
+
+def test_every_benchmark_pins_the_kernels_before_a_numerical_library_loads():
+    # A benchmark is a script: nothing imports crankcrack for it, and isort's order (third-party
+    # before first-party) loads numpy first, so on an AVX-512 machine its figures came from other
+    # kernels than the CLI's (model_metrics.py did, 2026-12-24). Only what runs at module level,
+    # in order, decides which comes first.
+    import ast
+
+    benchmarks = Path(__file__).resolve().parents[2] / "benchmarks"
+    scripts = sorted(benchmarks.glob("*.py"))
+    siblings = {p.stem for p in scripts}
+    late = []
+    for path in scripts:
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.Import):
+                roots = [a.name.split(".")[0] for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                roots = [node.module.split(".")[0]]
+            else:
+                continue
+            if any(r in ("simulate", "learn") or r in siblings for r in roots):
+                break
+            if any(r in _PINNED_LIBRARIES for r in roots):
+                late.append(f"{path.name}:{node.lineno} imports {roots[0]} before simulate or learn")
+                break
+    assert len(scripts) > 30 and not late, late
