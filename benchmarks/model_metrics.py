@@ -29,7 +29,7 @@ import numpy as np
 
 from learn.data import Normalizer, load_split, read_features, read_table
 from learn.evaluate import Scored, model_scored
-from learn.metrics import METRIC_KEYS, auc_subset
+from learn.metrics import METRIC_KEYS, a90_95, auc_subset
 from learn.train import checkpoint_inputs, load_model
 
 BANDS = (0.02, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.50)
@@ -112,6 +112,10 @@ def breakdown(s: Scored, t: dict, web_elements) -> dict:
                          "share_by_speed": [], "auc_ge_10pct_above_2400": auc_subset(c[high], a[high], s.score[high], 0.10),
                          "auc_ge_10pct_above_2400_without": auc_subset(c[high & ~never], a[high & ~never],
                                                                        s.score[high & ~never], 0.10)}
+    # The product's a90/95 (learn.metrics) on the cracks that can be seen: what the invisible ones,
+    # misses at every depth, cost a POD fit whose curve must rise to 1.
+    seen = c & ~never
+    out["never_open"]["a90_95_pct_without"] = a90_95(a[seen], s.decision[seen], np.random.default_rng(1))
     for lo in range(600, 3000, 300):
         m = c & (t["rpm"] >= lo) & (t["rpm"] < lo + 300)
         out["never_open"]["share_by_speed"].append({"rpm": [lo, lo + 300], "n": int(m.sum()),
@@ -157,7 +161,8 @@ def main():
     print(f"cracks that never open: {no['n']} of {no['cracked']} cracked, {no['alarms']} of them alarmed; share per "
           "300-rpm band from 600: " + " / ".join(fmt(r["share"], 3) for r in no["share_by_speed"])
           + f"; AUC a/h ≥ 10% above 2,400 rpm {fmt(no['auc_ge_10pct_above_2400'], 4)}, "
-          f"{fmt(no['auc_ge_10pct_above_2400_without'], 4)} without them")
+          f"{fmt(no['auc_ge_10pct_above_2400_without'], 4)} without them; a90/95 "
+          f"{fmt(no['a90_95_pct_without'], 1)}% without them")
     if args.json:
         Path(args.json).write_text(json.dumps({"model": m, "breakdown": b}, indent=1))
 
