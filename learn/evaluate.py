@@ -32,6 +32,7 @@ from simulate.atomic import output_folder, written_whole
 from simulate.errors import InputError
 
 from .calibration import depth_estimates
+from .baselines import cached_baselines
 from .data import Normalizer, dataset_hash, load_split, read_features, read_table
 from .ensemble import load_predictor
 from .metrics import METRIC_KEYS, alarm_threshold, auc_subset, metric_set, pod_curve, with_intervals
@@ -93,7 +94,11 @@ def outputs_scored(out_val: dict, out_test: dict, healthy_val, temperature: floa
 
 
 def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path, resamples: int = 200,
-             progress: bool = True, figures: bool = True) -> dict:
+             progress: bool = True, figures: bool = True, baseline_cache: str | Path | None = None) -> dict:
+    """Score the model and the baselines on the held-out simulations of ``data_path``; write
+    ``metrics.json`` (and the figures) into ``out_dir``. ``baseline_cache``: a folder that keeps
+    the fitted baselines for the next evaluation on the same training simulations (learn.baselines;
+    None: fit them every time). Returns the metrics."""
     started = time.perf_counter()
     def say(msg):
         if progress:
@@ -171,9 +176,6 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     say(f"  threshold baseline: R_c of {test_table.channels[best]} (validation AUC {aucs[best]:.3f})")
 
     # Baselines 2 and 3 on standardised log amplitudes + rpm (the model's own normalisation).
-    from sklearn.ensemble import HistGradientBoostingClassifier, HistGradientBoostingRegressor
-    from sklearn.linear_model import LogisticRegression
-
     # The baselines see the log half-order amplitudes and rpm, as the issue defines them (not the
     # model's extra relative-level rows, which would double their fitting time).
     (ltr, rtr_n), (lva, rva), (lte, rte) = (lines_norm.apply(lines, rpm) for lines, rpm in (
@@ -181,19 +183,16 @@ def evaluate(model_path: str | Path, data_path: str | Path, out_dir: str | Path,
     f_tr, f_va, f_te = _flat(ltr, rtr_n), _flat(lva, rva), _flat(lte, rte)
     c_tr = train_table.cracked[tr]
     d_tr, w_tr = train_table.depth[tr], train_table.web[tr]
-    say("  fitting gradient boosting …")
-    gb = HistGradientBoostingClassifier(max_iter=200, random_state=0).fit(f_tr, c_tr)
-    gb_depth = HistGradientBoostingRegressor(max_iter=200, random_state=0).fit(f_tr[c_tr], d_tr[c_tr])
-    gb_loc = HistGradientBoostingClassifier(max_iter=100, random_state=0).fit(f_tr[c_tr], w_tr[c_tr])
+    fitted = cached_baselines(f_tr, c_tr, d_tr, w_tr, baseline_cache, say)
+    gb = fitted.gradient_boosting
     s_va, s_te = gb.predict_proba(f_va)[:, 1], gb.predict_proba(f_te)[:, 1]
     methods["gradient_boosting"] = Scored(s_te, s_te > alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
-                                          gb_depth.predict(f_te), None, gb_loc.predict(f_te))
-    say("  fitting logistic regression …")
-    lr = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr, c_tr)
-    lr_loc = LogisticRegression(C=0.05, max_iter=3000).fit(f_tr[c_tr], w_tr[c_tr])
+                                          fitted.gradient_boosting_depth.predict(f_te), None,
+                                          fitted.gradient_boosting_location.predict(f_te))
+    lr = fitted.logistic
     s_va, s_te = lr.predict_proba(f_va)[:, 1], lr.predict_proba(f_te)[:, 1]
     methods["logistic"] = Scored(s_te, s_te > alarm_threshold(s_va[~train_table.cracked[va]]), s_te,
-                                 None, None, lr_loc.predict(f_te))
+                                 None, None, fitted.logistic_location.predict(f_te))
 
     say(f"  bootstrapping {resamples}× over simulations …")
     results = {name: m.metrics(t, np.random.default_rng(1), resamples) for name, m in methods.items()}

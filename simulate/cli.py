@@ -930,7 +930,11 @@ def _cmd_ensemble(args) -> int:
 def _cmd_evaluate(args) -> int:
     from learn.evaluate import evaluate
 
-    m = evaluate(args.model, args.data, args.out, resamples=args.resamples, progress=not args.quiet)
+    from learn.baselines import default_cache
+
+    cache = None if args.no_baseline_cache else (args.baseline_cache or default_cache())
+    m = evaluate(args.model, args.data, args.out, resamples=args.resamples, progress=not args.quiet,
+                 baseline_cache=cache)
     if args.json:
         print(json.dumps(m))
         return 0
@@ -1226,6 +1230,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="EVAL_DIR", help="folder for metrics.json and figures")
     p.add_argument("--resamples", type=_resamples, default=200,
                    help="bootstrap resamples for the 95%% intervals (at most 100,000)")
+    cache = p.add_mutually_exclusive_group()
+    cache.add_argument("--baseline-cache", metavar="DIR", type=Path,
+                       help="folder that keeps the fitted baselines, keyed by what they were fitted on, so "
+                            "the next evaluation on the same training simulations skips their fit "
+                            "(default: $CRANKCRACK_CACHE, else $XDG_CACHE_HOME/crankcrack, else ~/.cache/crankcrack)")
+    cache.add_argument("--no-baseline-cache", action="store_true", help="fit the baselines afresh, keep nothing")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--json", action="store_true", help="print metrics.json on stdout")
     p.set_defaults(handler=_cmd_evaluate)

@@ -8,3 +8,13 @@ first)."""
 from simulate.numerics import pin_kernels
 
 pin_kernels()  # importing simulate has done it already; said here, where a reader looks
+
+import atexit  # noqa: E402
+import os  # noqa: E402
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+
+# crankcrack's cache (learn.baselines: `evaluate` keeps its fitted baselines there) is the session's
+# own, so the tests neither read what the user's evaluations left nor leave anything in it.
+os.environ["CRANKCRACK_CACHE"] = tempfile.mkdtemp(prefix="crankcrack-tests-cache-")
+atexit.register(shutil.rmtree, os.environ["CRANKCRACK_CACHE"], ignore_errors=True)
