@@ -42,9 +42,11 @@ def main():
         auc = roc_auc_score(table.cracked[pos_te][keep], predict(model, x_te, r_te)["presence"][keep])
         from sklearn.ensemble import HistGradientBoostingClassifier
 
+        from learn.baselines import GRADIENT_BOOSTING
+
         x_tr, r_tr = norm.apply(read_features(args.data, split["train"], **inputs), table.rpm[pos_tr])
         t0 = time.perf_counter()
-        HistGradientBoostingClassifier(max_iter=200, random_state=0).fit(
+        HistGradientBoostingClassifier(**GRADIENT_BOOSTING["presence"]).fit(  # evaluate's own settings
             np.concatenate([x_tr.reshape(len(x_tr), -1), r_tr[:, None]], 1), table.cracked[pos_tr])
         t_gb = time.perf_counter() - t0
     print(f"{args.data}: {summary['train']} training simulations, {summary['epochs_run']} epochs "
