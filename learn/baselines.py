@@ -5,7 +5,7 @@ Fitting them is most of `crankcrack evaluate`'s time (gradient boosting alone �
 45k file's 31,490 training simulations × 3,601 inputs, on 2 cores), and what comes out depends only
 on what they are fitted on, not on the model being scored: every model trained on one file with one
 split meets the same baselines. So the cache key is a SHA-256 of exactly that — the inputs and
-labels, the estimators' settings, and the scikit-learn and numpy versions — and an entry found
+labels, the estimators' settings, the libraries and the kernels they run — and an entry found
 under it is the same fit, its predictions the same bits (a test compares two evaluations' files).
 
 An entry is a pickle (scikit-learn's own way to keep a fitted estimator), written whole or not at
@@ -64,13 +64,18 @@ def fit_baselines(features: np.ndarray, cracked: np.ndarray, depth: np.ndarray, 
 
 
 def baseline_key(features: np.ndarray, cracked: np.ndarray, depth: np.ndarray, web: np.ndarray) -> str:
-    """SHA-256 of everything a fit depends on: the arrays (dtype, shape, bytes), the settings and
-    the library versions."""
+    """SHA-256 of everything a fit depends on: the arrays (dtype, shape, bytes), the settings, the
+    libraries (scikit-learn, numpy, scipy: the logistic fit is scipy's L-BFGS) and the kernels their
+    BLAS and loops run (simulate/numerics.py: a fit under other kernels rounds otherwise)."""
+    import scipy
     import sklearn
+
+    from simulate.numerics import blas_core, numpy_loops
 
     h = hashlib.sha256()
     h.update(json.dumps({"cache_version": CACHE_VERSION, "gradient_boosting": GRADIENT_BOOSTING, "logistic": LOGISTIC,
-                         "sklearn": sklearn.__version__, "numpy": np.__version__}, sort_keys=True).encode())
+                         "sklearn": sklearn.__version__, "numpy": np.__version__, "scipy": scipy.__version__,
+                         "blas_core": blas_core(), "numpy_loops": numpy_loops()}, sort_keys=True).encode())
     for a in (features, cracked, depth, web):
         a = np.ascontiguousarray(a)
         h.update(f"{a.dtype.str}{a.shape}".encode())

@@ -31,8 +31,8 @@ import numpy as np
 from simulate.atomic import output_folder, written_whole
 from simulate.errors import InputError
 
-from .calibration import depth_estimates
 from .baselines import cached_baselines
+from .calibration import depth_estimates
 from .data import Normalizer, dataset_hash, load_split, read_features, read_table
 from .ensemble import load_predictor
 from .metrics import METRIC_KEYS, alarm_threshold, auc_subset, metric_set, pod_curve, with_intervals

@@ -928,9 +928,8 @@ def _cmd_ensemble(args) -> int:
 
 
 def _cmd_evaluate(args) -> int:
-    from learn.evaluate import evaluate
-
     from learn.baselines import default_cache
+    from learn.evaluate import evaluate
 
     cache = None if args.no_baseline_cache else (args.baseline_cache or default_cache())
     m = evaluate(args.model, args.data, args.out, resamples=args.resamples, progress=not args.quiet,

@@ -5,14 +5,14 @@ this CPU picks, and its tests that compare this process's bits with a spawned wo
 crankcrack first) failed there while the whole suite passed (tests/learn/conftest.py imported learn
 first)."""
 
+import atexit
+import os
+import shutil
+import tempfile
+
 from simulate.numerics import pin_kernels
 
 pin_kernels()  # importing simulate has done it already; said here, where a reader looks
-
-import atexit  # noqa: E402
-import os  # noqa: E402
-import shutil  # noqa: E402
-import tempfile  # noqa: E402
 
 # crankcrack's cache (learn.baselines: `evaluate` keeps its fitted baselines there) is the session's
 # own, so the tests neither read what the user's evaluations left nor leave anything in it.

@@ -10,6 +10,7 @@ import pytest
 from learn import baselines
 from learn.baselines import Baselines, baseline_key, cached_baselines, default_cache
 from learn.evaluate import evaluate
+from simulate import numerics
 from simulate.cli import main
 
 
@@ -66,6 +67,9 @@ def test_the_key_follows_everything_the_fit_sees(monkeypatch):
              baseline_key(x.astype(np.float64), cracked, depth, web), baseline_key(x, cracked, depth, (web + 1) % 8),
              baseline_key(x[:, :6], cracked, depth, web)]
     monkeypatch.setitem(baselines.LOGISTIC, "C", 0.1)
+    moved.append(baseline_key(x, cracked, depth, web))
+    monkeypatch.undo()
+    monkeypatch.setattr(numerics, "blas_core", lambda: "SkylakeX")  # a fit under other BLAS kernels
     moved.append(baseline_key(x, cracked, depth, web))
     assert len(set(moved) | {key}) == len(moved) + 1
 
