@@ -60,15 +60,13 @@ acceptance: $(ACC)/.evaluated $(ACC)/speed_extrapolation.txt
 
 $(ACC)/.data45k: | $(STAMP)
 	@mkdir -p $(ACC)
-	@if [ -f runs/union_intact45k.h5 ] && ! $(CC) info runs/union_intact45k.h5 --json 2>/dev/null | \
+	@flag=--store-signatures; \
+	if [ -f runs/union_intact45k.h5 ] && ! $(CC) info runs/union_intact45k.h5 --json 2>/dev/null | \
 	    $(PY) -c 'import json, sys; t = sys.stdin.read(); sys.exit(bool(t) and not json.loads(t)["stored"]["signatures"])'; then \
-	  echo "runs/union_intact45k.h5 was started without --store-signatures: resumed so, its signatures simulated next"; \
-	  echo "OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases"; \
-	  OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases; \
-	else \
-	  echo "OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases --store-signatures"; \
-	  OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases --store-signatures; \
-	fi
+	  flag=; echo "runs/union_intact45k.h5 was started without --store-signatures: resumed so, its signatures simulated next"; \
+	fi; \
+	echo "OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases $$flag"; \
+	OMP_NUM_THREADS=1 $(CC) generate data/configs/realistic_union_intact.toml --samples 45000 --out runs/union_intact45k.h5 --workers 2 --store-phases $$flag
 	@touch $@
 
 $(ACC)/.test30db: | $(STAMP)
